@@ -3,7 +3,7 @@
 //! measured on the same kind of 2-core machine (Mesquite is not installable here, so its
 //! figures are the peer's: 0.19 s for the annulus, 2.7 s for the cube).
 //!
-//! Run: `cargo bench --bench improve`.
+//! Run: `cargo bench --bench improve` (`-- 2d` or `-- 3d` for one mesh).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -94,14 +94,24 @@ fn main() {
             .collect::<Vec<_>>()
             .join(" ")
     );
-    run::<2>(
-        "annulus2d",
-        "annulus2d_perturbed.vtk.gz",
-        (1.0680754, 27, 0.19),
-    );
-    run::<3>(
-        "cube_cavity3d",
-        "cube_cavity3d_perturbed.vtk.gz",
-        (1.4383291, 29, 2.7),
-    );
+    // `cargo bench --bench improve -- 2d` (or `3d`) runs one mesh; cargo's own flags are ignored.
+    let only: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| a == "2d" || a == "3d")
+        .collect();
+    let wanted = |d: &str| only.is_empty() || only.iter().any(|a| a == d);
+    if wanted("2d") {
+        run::<2>(
+            "annulus2d",
+            "annulus2d_perturbed.vtk.gz",
+            (1.0680754, 27, 0.19),
+        );
+    }
+    if wanted("3d") {
+        run::<3>(
+            "cube_cavity3d",
+            "cube_cavity3d_perturbed.vtk.gz",
+            (1.4383291, 29, 2.7),
+        );
+    }
 }

@@ -63,7 +63,31 @@ pub enum Command {
 /// Parses the command line, runs the subcommand and returns the process exit code.
 pub fn main() -> i32 {
     let cli = Cli::parse();
-    let result = match cli.command {
+    // The stages make many short parallel calls (a CG iteration, a level-set sweep). Made from
+    // the main thread, each one is handed to the pool and the caller sleeps until it is done;
+    // made from a pool thread, a call too small to split runs in place. So the command runs on
+    // a pool thread, with the main thread's stack size.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .stack_size(MAIN_STACK_BYTES)
+        .build_global();
+    if let Err(e) = pool {
+        eprintln!("warning: {e}; running with rayon's default pool");
+    }
+    let result = rayon::scope(|_| dispatch(cli.command));
+    match result {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("error: {e}");
+            e.exit_code()
+        }
+    }
+}
+
+/// Stack of the pool threads the commands run on: the size Linux gives a main thread.
+const MAIN_STACK_BYTES: usize = 8 << 20;
+
+fn dispatch(command: Command) -> crate::error::Result<()> {
+    match command {
         Command::Demo(a) => demo::run(a),
         Command::Run(a) => run::run(a),
         Command::Phantom(a) => phantom::run(a),
@@ -77,12 +101,5 @@ pub fn main() -> i32 {
         Command::Quality(a) => quality::run(a),
         Command::Convert(a) => convert::run(a),
         Command::Series(a) => series::run(a),
-    };
-    match result {
-        Ok(()) => 0,
-        Err(e) => {
-            eprintln!("error: {e}");
-            e.exit_code()
-        }
     }
 }

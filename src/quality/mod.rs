@@ -20,3 +20,11 @@ pub use objective::{
 pub use pattern_search::{pattern_search, PatternSearchOptions, PatternSearchReport};
 pub use stats::{cell_qualities, QualityStats, HISTOGRAM_EDGES};
 pub use untangle::{untangle, UntangleOptions, UntangleReport};
+
+/// Runs `op` on a thread of rayon's pool (in place when already on one). The optimizers make
+/// thousands of short parallel calls (one per CG iteration, per line-search trial); from a
+/// thread outside the pool each is handed over and waited for, which on the 2D reference mesh
+/// cost more than the work itself. From a pool thread a call too small to split runs in place.
+pub(crate) fn on_pool<R: Send>(op: impl FnOnce() -> R + Send) -> R {
+    rayon::scope(|_| op())
+}

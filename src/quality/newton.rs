@@ -585,6 +585,13 @@ pub fn feasible_newton<const D: usize>(
 where
     Dim<D>: Dimension<D>,
 {
+    super::on_pool(|| newton_on_pool(mesh, opts))
+}
+
+fn newton_on_pool<const D: usize>(mesh: &mut Mesh<D>, opts: &NewtonOptions) -> Result<NewtonReport>
+where
+    Dim<D>: Dimension<D>,
+{
     check_valid(mesh, "feasible Newton")?;
     let obj = Objective::new(mesh);
     let nf = obj.free.len();

@@ -243,6 +243,16 @@ pub fn pattern_search<const D: usize>(
 where
     Dim<D>: Dimension<D>,
 {
+    super::on_pool(|| pattern_search_on_pool(mesh, opts))
+}
+
+fn pattern_search_on_pool<const D: usize>(
+    mesh: &mut Mesh<D>,
+    opts: &PatternSearchOptions,
+) -> Result<PatternSearchReport>
+where
+    Dim<D>: Dimension<D>,
+{
     check_valid(mesh, "pattern search")?;
     let stars = Stars::new(mesh);
     let (worst_before, avg_before) = worst_and_avg(mesh);

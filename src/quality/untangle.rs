@@ -145,6 +145,16 @@ pub fn untangle<const D: usize>(
 where
     Dim<D>: Dimension<D>,
 {
+    super::on_pool(|| untangle_on_pool(mesh, opts))
+}
+
+fn untangle_on_pool<const D: usize>(
+    mesh: &mut Mesh<D>,
+    opts: &UntangleOptions,
+) -> Result<UntangleReport>
+where
+    Dim<D>: Dimension<D>,
+{
     if let Some(p) = mesh
         .points
         .iter()
