@@ -12,6 +12,8 @@ zlib, inline binary) and with meshio, runs `ventrack convert IN OUT.vtu --qualit
       tetrahedra: AspectFrobenius = q, Shape = 1/q, MeanRatio = q^(-3/2);
     relative difference <= 1e-9 for q < 1e3, and 1e-9 * (q / 1e3)^1.5 above;
   * writes a legacy ASCII .vtk with ventrack and reads it with VTK's legacy reader (fixed scalar);
+  * writes boundary surfaces as .vtp, .obj and legacy POLYDATA .vtk and reads them with VTK:
+    facet counts, points, closedness;
   * meshes a sphere written by VTK's legacy writers (ASCII and binary, versions 4.2 and 5.1,
     poly data and unstructured grid) with `ventrack mesh`: the same tetrahedra as from the same
     sphere as OBJ; two overlapping spheres in one legacy file are refused (exit 2);
@@ -350,10 +352,15 @@ def main():
             src = os.path.join(d, f"{name}.vtu")
             n = read_vtk_xml(src).GetNumberOfCells()
             pts_in = np.unique(vtk_to_numpy(read_vtk_xml(src).GetPoints().GetData()), axis=0)
-            for ext in ["vtp", "obj"]:
+            for ext in ["vtp", "obj", "vtk"]:
                 out = os.path.join(d, f"{name}_boundary.{ext}")
-                run(binary, "convert", src, out)
-                r = vtk.vtkXMLPolyDataReader() if ext == "vtp" else vtk.vtkOBJReader()
+                if ext == "vtk":
+                    # Surface to legacy POLYDATA: through the .vtp, since a mesh to .vtk stays a mesh.
+                    run(binary, "convert", os.path.join(d, f"{name}_boundary.vtp"), out)
+                else:
+                    run(binary, "convert", src, out)
+                r = {"vtp": vtk.vtkXMLPolyDataReader, "obj": vtk.vtkOBJReader,
+                     "vtk": vtk.vtkPolyDataReader}[ext]()
                 r.SetFileName(out)
                 r.Update()
                 s_ = r.GetOutput()
@@ -362,7 +369,7 @@ def main():
                 if got != per_cell * n or not np.array_equal(pts, pts_in):
                     fail(f"{name} boundary .{ext}: VTK reads {got} {kind} (expected {per_cell * n}) "
                          f"or different points")
-                if ext == "vtp" and kind == "polys":
+                if ext in ("vtp", "vtk") and kind == "polys":
                     fe = vtk.vtkFeatureEdges()
                     fe.SetInputData(s_)
                     fe.BoundaryEdgesOn()

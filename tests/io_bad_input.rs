@@ -341,6 +341,21 @@ fn conversions_round_trip_through_the_binary() {
     };
     assert_eq!(surf.n_facets(), 6);
     assert!(surf.is_closed_and_oriented());
+    // The surface through legacy POLYDATA and OBJ: the same surface; a surface is no volume mesh.
+    let (sv, so) = (d.join("s.vtk"), d.join("s.obj"));
+    run(&[Path::new("convert"), &s, &sv]);
+    run(&[Path::new("convert"), &sv, &so]);
+    let ventrack::io::AnySurface::D3(again) = ventrack::io::read_surface(&so).unwrap() else {
+        panic!("3D surface expected")
+    };
+    assert_eq!((again.points, again.facets), (surf.points, surf.facets));
+    let r = Command::new(bin)
+        .args([Path::new("convert"), &sv, &d.join("x.vtu")])
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("s.vtk"));
+    assert!(!d.join("x.vtu").exists());
     let json = run(&[Path::new("quality"), &c, Path::new("--json")]);
     let v: serde_json::Value = serde_json::from_str(&json).unwrap();
     assert_eq!(v["stats"]["cells"], 2);

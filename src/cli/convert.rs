@@ -1,19 +1,21 @@
 //! `ventrack convert IN OUT`: between mesh formats (.vtu, .vtk, .vtk.gz in; .vtu, .vtk out) and
-//! surface formats (.vtp, .obj); a mesh written as a surface gives its boundary facets.
+//! surface formats (.vtp, .obj, legacy .vtk / .vtk.gz POLYDATA); the output keeps the input's
+//! kind, except that a mesh written as .vtp or .obj gives its boundary facets.
 
 use super::quality::quality_fields;
 use crate::geometry::{Dim, Dimension, Mesh, Surface};
-use crate::io::{self, AnyMesh, AnySurface, Fields, ReadOptions, VtuOptions};
+use crate::io::{self, AnyMesh, AnySurface, Fields, LegacyData, ReadOptions, VtuOptions};
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 
 /// Arguments of `ventrack convert`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Input: a mesh (.vtu, .vtk, .vtk.gz) or a surface (.vtp, .obj).
+    /// Input: a mesh (.vtu, or a legacy .vtk / .vtk.gz unstructured grid) or a surface (.vtp,
+    /// .obj, or a legacy .vtk / .vtk.gz POLYDATA).
     pub input: PathBuf,
-    /// Output, format by extension: .vtu, .vtk (meshes), .vtp, .obj (surfaces; from a mesh, its
-    /// boundary and interface facets).
+    /// Output, format by extension: .vtu or .vtk for a mesh; .vtp, .obj or .vtk (POLYDATA) for a
+    /// surface. A mesh written as .vtp or .obj gives its boundary and interface facets.
     pub output: PathBuf,
     /// Add the cell arrays `inverse_mean_ratio` and `inverted` to a mesh output.
     #[arg(long)]
@@ -24,7 +26,8 @@ pub struct Args {
     /// Flip negatively oriented cells of a mesh with mixed orientation instead of failing.
     #[arg(long)]
     pub fix_orientation: bool,
-    /// Store this time value in the output (`TimeValue` field array of a .vtu or .vtp).
+    /// Store this time value in the output (`TimeValue` field array of a .vtu or .vtp; legacy
+    /// .vtk and .obj files carry none).
     #[arg(long)]
     pub time: Option<f64>,
 }
@@ -58,25 +61,35 @@ pub fn run(args: Args) -> Result<()> {
             args.output.display()
         )));
     }
-    let surface_out = out_ext == "vtp" || out_ext == "obj";
-    match ext(&args.input).as_str() {
-        "vtp" | "obj" => {
-            if !surface_out {
+    let opts = ReadOptions {
+        fix_orientation: args.fix_orientation,
+    };
+    let input = match ext(&args.input).as_str() {
+        "vtp" | "obj" => LegacyData::Surface(io::read_surface(&args.input)?),
+        "vtk" | "vtk.gz" => io::read_legacy_vtk_any(&args.input, &opts)?,
+        _ => LegacyData::Mesh(io::read_mesh(&args.input, &opts)?),
+    };
+    match input {
+        LegacyData::Surface(s) => {
+            if out_ext == "vtu" {
                 return Err(Error::BadInput(format!(
-                    "{}: a surface cannot be converted to a volume mesh (.{out_ext})",
+                    "{}: a surface cannot be converted to a volume mesh (.{out_ext}); mesh it \
+                     with `ventrack mesh --boundary`",
                     args.input.display()
                 )));
             }
-            match io::read_surface(&args.input)? {
-                AnySurface::D2(s) => io::write_surface(&args.output, &s, &Fields::default()),
-                AnySurface::D3(s) => io::write_surface(&args.output, &s, &Fields::default()),
+            let fields = Fields {
+                time: args.time,
+                ..Fields::default()
+            };
+            match s {
+                AnySurface::D2(s) => io::write_surface(&args.output, &s, &fields),
+                AnySurface::D3(s) => io::write_surface(&args.output, &s, &fields),
             }
         }
-        _ => {
-            let opts = ReadOptions {
-                fix_orientation: args.fix_orientation,
-            };
-            match io::read_mesh(&args.input, &opts)? {
+        LegacyData::Mesh(m) => {
+            let surface_out = out_ext == "vtp" || out_ext == "obj";
+            match m {
                 AnyMesh::D2(m) => write_mesh_as(&args, &m, surface_out),
                 AnyMesh::D3(m) => write_mesh_as(&args, &m, surface_out),
             }

@@ -14,11 +14,13 @@
 //! LOOKUP_TABLE, FIELD, METADATA) are skipped.
 //!
 //! Write: ASCII unstructured grids of triangles or tetrahedra with a `fixed` point scalar for
-//! the prescribed vertices, readable by tools that only read ASCII legacy VTK.
+//! the prescribed vertices ([`write_legacy_vtk`]), and ASCII `POLYDATA` surfaces
+//! ([`write_legacy_vtk_surface`]), readable by tools that only read ASCII legacy VTK.
 
 use super::grid::{build_mesh, build_surface, RawGrid, SurfaceKind};
+use super::vtu::check_fields;
 use super::{write_atomic, AnyMesh, AnySurface, Fields, ReadOptions};
-use crate::geometry::{Dim, Dimension, Mesh};
+use crate::geometry::{Dim, Dimension, Mesh, Surface};
 use crate::{Error, Result};
 use std::io::{Read, Write};
 use std::path::Path;
@@ -29,26 +31,27 @@ use std::path::Path;
 pub fn read_legacy_vtk(path: &Path, opts: &ReadOptions) -> Result<AnyMesh> {
     let bytes = load(path)?;
     let f = parse(&bytes).map_err(|m| Error::bad_file(path, m))?;
-    (|| {
-        if f.dataset != Dataset::UnstructuredGrid {
-            return Err(
-                "a POLYDATA file is a surface, not a mesh (DATASET UNSTRUCTURED_GRID expected)"
-                    .to_string(),
-            );
-        }
-        let (conn, offsets) = f.cells.unwrap_or_default();
-        let raw = RawGrid {
-            points: f.points,
-            conn,
-            offsets,
-            types: f.types,
-            fixed: f.fixed,
-            boundary_id: f.boundary_id,
-            region: f.region,
-        };
-        build_mesh(raw, opts)
-    })()
-    .map_err(|m| Error::bad_file(path, m))
+    if f.dataset != Dataset::UnstructuredGrid {
+        return Err(Error::bad_file(
+            path,
+            "a POLYDATA file is a surface, not a mesh (DATASET UNSTRUCTURED_GRID expected)",
+        ));
+    }
+    mesh_of(f, opts).map_err(|m| Error::bad_file(path, m))
+}
+
+fn mesh_of(f: Legacy, opts: &ReadOptions) -> Result<AnyMesh, String> {
+    let (conn, offsets) = f.cells.unwrap_or_default();
+    let raw = RawGrid {
+        points: f.points,
+        conn,
+        offsets,
+        types: f.types,
+        fixed: f.fixed,
+        boundary_id: f.boundary_id,
+        region: f.region,
+    };
+    build_mesh(raw, opts)
 }
 
 /// Reads a legacy VTK surface (`.vtk` or `.vtk.gz`, ASCII or BINARY): `POLYDATA` with
@@ -59,6 +62,27 @@ pub fn read_legacy_vtk_surface(path: &Path) -> Result<AnySurface> {
     let bytes = load(path)?;
     let f = parse(&bytes).map_err(|m| Error::bad_file(path, m))?;
     surface_of(f).map_err(|m| Error::bad_file(path, m))
+}
+
+/// What a legacy VTK file holds.
+#[derive(Debug)]
+pub enum LegacyData {
+    /// An unstructured grid of triangles or tetrahedra.
+    Mesh(AnyMesh),
+    /// A `POLYDATA` surface.
+    Surface(AnySurface),
+}
+
+/// Reads a legacy VTK file as what its `DATASET` says: `POLYDATA` as a surface, an
+/// `UNSTRUCTURED_GRID` as a mesh (for `convert`, which keeps the kind of its input).
+pub fn read_legacy_vtk_any(path: &Path, opts: &ReadOptions) -> Result<LegacyData> {
+    let bytes = load(path)?;
+    let f = parse(&bytes).map_err(|m| Error::bad_file(path, m))?;
+    match f.dataset {
+        Dataset::PolyData => surface_of(f).map(LegacyData::Surface),
+        Dataset::UnstructuredGrid => mesh_of(f, opts).map(LegacyData::Mesh),
+    }
+    .map_err(|m| Error::bad_file(path, m))
 }
 
 fn surface_of(f: Legacy) -> Result<AnySurface, String> {
@@ -625,15 +649,7 @@ where
     Dim<D>: Dimension<D>,
 {
     write_atomic(path, |w| {
-        writeln!(w, "# vtk DataFile Version 3.0")?;
-        writeln!(w, "ventrack mesh")?;
-        writeln!(w, "ASCII")?;
-        writeln!(w, "DATASET UNSTRUCTURED_GRID")?;
-        writeln!(w, "POINTS {} double", mesh.n_points())?;
-        for p in &mesh.points {
-            let z = if D == 3 { p[2] } else { 0.0 };
-            writeln!(w, "{:?} {:?} {:?}", p[0], p[1], z)?;
-        }
+        write_head(w, "ventrack mesh", "UNSTRUCTURED_GRID", &mesh.points)?;
         let nv = D + 1;
         writeln!(w, "CELLS {} {}", mesh.n_cells(), mesh.n_cells() * (nv + 1))?;
         for c in mesh.cells.chunks_exact(nv) {
@@ -664,6 +680,61 @@ where
         }
         write_fields(w, &fields.cell)
     })
+}
+
+/// Writes a surface as a legacy ASCII VTK `POLYDATA`: `LINES` of two points in 2D (z = 0),
+/// triangle `POLYGONS` in 3D, with the extra `fields` as `SCALARS` (point arrays per surface
+/// point, cell arrays per facet). 3D Slicer and older tools read this format.
+pub fn write_legacy_vtk_surface<const D: usize>(
+    path: &Path,
+    surface: &Surface<D>,
+    fields: &Fields,
+) -> Result<()>
+where
+    Dim<D>: Dimension<D>,
+{
+    check_fields(fields, surface.points.len(), surface.n_facets()).map_err(Error::BadInput)?;
+    write_atomic(path, |w| {
+        write_head(w, "ventrack surface", "POLYDATA", &surface.points)?;
+        let nf = surface.n_facets();
+        let block = if D == 2 { "LINES" } else { "POLYGONS" };
+        writeln!(w, "{block} {nf} {}", nf * (D + 1))?;
+        for f in surface.facets.chunks_exact(D) {
+            write!(w, "{D}")?;
+            for v in f {
+                write!(w, " {v}")?;
+            }
+            writeln!(w)?;
+        }
+        if !fields.point.is_empty() {
+            writeln!(w, "POINT_DATA {}", surface.points.len())?;
+            write_fields(w, &fields.point)?;
+        }
+        if !fields.cell.is_empty() {
+            writeln!(w, "CELL_DATA {nf}")?;
+            write_fields(w, &fields.cell)?;
+        }
+        Ok(())
+    })
+}
+
+/// The header and `POINTS` of a legacy ASCII file (z = 0 in 2D), exact in `{:?}` form.
+fn write_head<const D: usize>(
+    w: &mut dyn Write,
+    title: &str,
+    dataset: &str,
+    points: &[crate::geometry::Point<D>],
+) -> std::io::Result<()> {
+    writeln!(w, "# vtk DataFile Version 3.0")?;
+    writeln!(w, "{title}")?;
+    writeln!(w, "ASCII")?;
+    writeln!(w, "DATASET {dataset}")?;
+    writeln!(w, "POINTS {} double", points.len())?;
+    for p in points {
+        let z = if D == 3 { p[2] } else { 0.0 };
+        writeln!(w, "{:?} {:?} {:?}", p[0], p[1], z)?;
+    }
+    Ok(())
 }
 
 fn write_fields(w: &mut dyn Write, fields: &[(String, Vec<f64>, usize)]) -> std::io::Result<()> {
@@ -699,6 +770,70 @@ mod tests {
             panic!("expected 2D");
         };
         assert_eq!(r, m);
+    }
+
+    /// Writes `s` as legacy POLYDATA and reads it back through both readers.
+    fn surface_round_trip<const D: usize>(s: &Surface<D>, fields: &Fields) -> (AnySurface, String)
+    where
+        Dim<D>: Dimension<D>,
+    {
+        let dir = tempfile::tempdir().unwrap();
+        let f = dir.path().join("s.vtk");
+        write_legacy_vtk_surface(&f, s, fields).unwrap();
+        let text = std::fs::read_to_string(&f).unwrap();
+        let LegacyData::Surface(any) = read_legacy_vtk_any(&f, &ReadOptions::default()).unwrap()
+        else {
+            panic!("POLYDATA must read as a surface");
+        };
+        // The surface reader agrees, and the mesh reader refuses a surface.
+        assert_eq!(
+            format!("{any:?}"),
+            format!("{:?}", read_legacy_vtk_surface(&f).unwrap())
+        );
+        assert!(read_legacy_vtk(&f, &ReadOptions::default()).is_err());
+        (any, text)
+    }
+
+    #[test]
+    fn surfaces_round_trip_as_polydata() {
+        // 3D: triangles, bit-exact coordinates, with a point and a cell array.
+        let mut tet = tet_surface();
+        tet.points[1].x = 1.0 / 3.0;
+        let fields = Fields::default()
+            .point("w", vec![0.25, 0.5, 0.75, 1.0], 1)
+            .cell("c", vec![1.0, 2.0, 3.0, 4.0], 1);
+        let (back, text) = surface_round_trip(&tet, &fields);
+        let AnySurface::D3(back) = back else {
+            panic!("expected 3D");
+        };
+        assert_eq!(back.points, tet.points);
+        assert_eq!(back.facets, tet.facets);
+        assert!(text.contains("POLYGONS 4 16") && text.contains("SCALARS w double 1"));
+        assert!(text.contains("CELL_DATA 4"));
+        // 2D: a closed loop as LINES, z = 0.
+        let square = Surface::<2>::new(
+            vec![
+                Point::<2>::new(0.0, 0.0),
+                Point::<2>::new(1.0, 0.0),
+                Point::<2>::new(1.0, 0.1),
+                Point::<2>::new(0.0, 1.0),
+            ],
+            vec![0, 1, 1, 2, 2, 3, 3, 0],
+        )
+        .unwrap();
+        let (back, text) = surface_round_trip(&square, &Fields::default());
+        let AnySurface::D2(back) = back else {
+            panic!("expected 2D");
+        };
+        assert_eq!(back.points, square.points);
+        assert_eq!(back.facets, square.facets);
+        assert!(text.contains("LINES 4 12") && !text.contains("POINT_DATA"));
+        // A field of the wrong length is refused before anything is written.
+        let dir = tempfile::tempdir().unwrap();
+        let f = dir.path().join("bad.vtk");
+        let bad = Fields::default().point("w", vec![1.0; 3], 1);
+        assert!(write_legacy_vtk_surface(&f, &tet, &bad).is_err());
+        assert!(!f.exists());
     }
 
     /// Big-endian bytes of each value, as `f64` (`d`), `f32` (`f`), `i32` (`i`) or `i64` (`l`).

@@ -25,7 +25,10 @@ mod vtp;
 mod vtu;
 mod xml;
 
-pub use legacy::{read_legacy_vtk, read_legacy_vtk_surface, write_legacy_vtk};
+pub use legacy::{
+    read_legacy_vtk, read_legacy_vtk_any, read_legacy_vtk_surface, write_legacy_vtk,
+    write_legacy_vtk_surface, LegacyData,
+};
 pub use obj::{read_obj, write_obj};
 pub use polyline_csv::{parse_polyline_csv, polyline_csv, read_polyline_csv, write_polyline_csv};
 pub use pvd::write_pvd;
@@ -160,7 +163,8 @@ where
     }
 }
 
-/// Writes a surface, choosing the format by extension: `.vtp` (with `fields`) or `.obj`.
+/// Writes a surface, choosing the format by extension: `.vtp` (with `fields`), `.obj`, or
+/// `.vtk` (legacy ASCII `POLYDATA`, with `fields` but no time value).
 pub fn write_surface<const D: usize>(
     path: &Path,
     surface: &Surface<D>,
@@ -174,9 +178,11 @@ where
         write_vtp(path, surface, fields)
     } else if name.ends_with(".obj") {
         write_obj(path, surface)
+    } else if name.ends_with(".vtk") {
+        write_legacy_vtk_surface(path, surface, fields)
     } else {
         Err(Error::BadInput(format!(
-            "{}: unknown surface output format (expected .vtp or .obj)",
+            "{}: unknown surface output format (expected .vtp, .obj or .vtk)",
             path.display()
         )))
     }
