@@ -1,10 +1,11 @@
 //! `ventrack mesh` on 3D inputs end to end: the ventricles of the shipped MNI crop, the tissue with the
-//! ventricles as a cavity, and bad input (exit 2, a message naming the problem).
+//! ventricles as a cavity or as a CSF region, and bad input (exit 2, a message naming the problem).
 
 use std::path::{Path, PathBuf};
 
 use ventrack::geometry::simplex_angles;
 use ventrack::image::{write_mask, Volume};
+use ventrack::meshing::{CSF, TISSUE};
 
 mod common;
 use common::{read3, s, ventrack};
@@ -115,6 +116,79 @@ fn meshes_the_mni_ventricles_and_the_tissue_around_them() {
     let (vg, vu) = (g.measure(None), u.measure(None));
     assert!((vg - vu).abs() < 0.02 * vu, "{vg} vs {vu}");
     assert_eq!(g.boundary_id.iter().max(), u.boundary_id.iter().max());
+}
+
+/// In the MNI crop the ventricles touch dark voxels that reach the crop's border, so the brain
+/// mask does not enclose them: a CSF region is refused at any size, with the remedy. The
+/// remedy works: a closed brain mask encloses them and both regions are meshed.
+#[test]
+fn csf_region_reaching_the_outside_is_refused_with_the_remedy() {
+    let dir = tempfile::tempdir().unwrap();
+    let crop = data("mni_ventricles_crop.nii.gz");
+    let segment = |closing: &str| {
+        let (v, b) = (
+            dir.path().join(format!("v{closing}.nii.gz")),
+            dir.path().join(format!("b{closing}.nii.gz")),
+        );
+        let (code, _, stderr) = ventrack(&[
+            "segment",
+            s(&crop),
+            "--filter",
+            "3",
+            "--threshold",
+            "90",
+            "--brain-closing",
+            closing,
+            "--out",
+            s(&v),
+            "--brain-out",
+            s(&b),
+        ]);
+        assert_eq!(code, 0, "{stderr}");
+        (v, b)
+    };
+    let out = dir.path().join("csf.vtu");
+    let (v, b) = segment("0");
+    for size in ["2", "1"] {
+        let (code, _, err) = ventrack(&[
+            "mesh",
+            "--boundary",
+            s(&b),
+            "--ventricles",
+            s(&v),
+            "--regions",
+            "csf",
+            "--size",
+            size,
+            "--out",
+            s(&out),
+        ]);
+        assert_eq!(code, 2, "{err}");
+        assert!(
+            err.contains("v0.nii.gz")
+                && err.contains("reach the outside")
+                && err.contains("--brain-closing"),
+            "{err}"
+        );
+        assert!(!out.exists());
+    }
+    let (v, b) = segment("4");
+    let (code, _, err) = ventrack(&[
+        "mesh",
+        "--boundary",
+        s(&b),
+        "--ventricles",
+        s(&v),
+        "--regions",
+        "csf",
+        "--size",
+        "2",
+        "--out",
+        s(&out),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let m = read3(&out);
+    assert!(m.regions.contains(&TISSUE) && m.regions.contains(&CSF));
 }
 
 #[test]

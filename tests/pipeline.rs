@@ -266,3 +266,63 @@ fn bad_scenarios_are_refused_with_the_file_and_line() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("image_t9.png"));
     assert!(!out.exists(), "a refused run wrote its output folder");
 }
+
+/// The shipped MNI crop through `ventrack run` in 3D. Its ventricles touch dark voxels that
+/// reach the crop's border, so the brain mask leaves them open; at the default lattice (two
+/// voxels) their thin parts split. Each problem is said at time 0 with its remedy, and the
+/// remedies work: a box as the outer boundary and a one-voxel lattice mesh the ventricles as
+/// a CSF region and carry them to the next time.
+#[test]
+fn a_crop_is_refused_at_time_0_with_the_remedy_and_runs_with_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let crop = scenarios().join("../mni_ventricles_crop.nii.gz");
+    let scan = |t: u32| {
+        format!(
+            "[[scans]]\nfile = {:?}\ntime = {t}\nthreshold = 90\nfilter = 3\n",
+            crop.display().to_string()
+        )
+    };
+    let run = |name: &str, extra: &str| {
+        let s = dir.path().join(format!("{name}.toml"));
+        std::fs::write(
+            &s,
+            format!(
+                "name = \"{name}\"\noutput = \"{name}\"\n{}{}{extra}",
+                scan(0),
+                scan(1)
+            ),
+        )
+        .unwrap();
+        let o = ventrack()
+            .arg("run")
+            .arg(&s)
+            .arg("--quiet")
+            .output()
+            .unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let (code, err) = run("open", "[mesh]\nregions = \"csf\"\nsize = 2\n");
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("mni_ventricles_crop.nii.gz")
+            && err.contains("time 0")
+            && err.contains("reach the outside")
+            && err.contains("outer = \"box\""),
+        "{err}"
+    );
+    let (code, err) = run("coarse", "[boundary]\nouter = \"box\"\n");
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("time 0") && err.contains("does not resolve") && err.contains("[mesh] size"),
+        "{err}"
+    );
+    let (code, err) = run(
+        "fine",
+        "[boundary]\nouter = \"box\"\n[mesh]\nregions = \"csf\"\nsize = 2\n",
+    );
+    assert_eq!(code, Some(0), "{err}");
+    assert!(dir.path().join("fine/series.pvd").exists());
+}

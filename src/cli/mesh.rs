@@ -506,6 +506,19 @@ fn run_3d(args: &Args, input: Input) -> Result<()> {
                     // The CSF region is the ventricles inside the tissue's outline: mesh the
                     // union, so a brain mask that leaves the ventricles out works as well.
                     let all = meshing::Union(&outer, &inner);
+                    if let Some((x, n)) = meshing::region_reaches_outside(&outer, &vphi) {
+                        return Err(Error::bad_file(
+                            vp,
+                            format!(
+                                "the ventricles reach the outside of the domain ({n} voxel \
+                                 faces, one near ({:.3}, {:.3}, {:.3})): a CSF region must be \
+                                 enclosed by tissue, at any size. Close the brain mask \
+                                 (`ventrack segment --brain-closing R`) or mesh the ventricles \
+                                 as a cavity (`--regions cavity`)",
+                                x.x, x.y, x.z
+                            ),
+                        ));
+                    }
                     meshing::stuff_regions(&all, &inner, &opts).map_err(|e| e.in_file(b))?
                 }
             }

@@ -85,6 +85,44 @@ impl LevelSet for Union<'_> {
     }
 }
 
+/// Where a region `inner` (a level set sampled on its grid, negative inside) reaches the
+/// outside of `outer`: the first grid point one step out of `inner` that lies outside `outer`
+/// as well, and how many there are. There the region's surface would be part of the outer
+/// boundary, which a second region meshed inside the first (the CSF in the tissue) cannot
+/// have at any lattice size. Points beyond the grid count as outside `inner`.
+pub fn region_reaches_outside(outer: &dyn LevelSet, inner: &Volume) -> Option<(Point<3>, usize)> {
+    let [nx, ny, nz] = inner.dims;
+    let mut first = None;
+    let mut count = 0;
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                if inner.get(i, j, k) > 0.0 {
+                    continue;
+                }
+                let at = [i as i64, j as i64, k as i64];
+                for axis in 0..3 {
+                    for step in [-1i64, 1] {
+                        let mut q = at;
+                        q[axis] += step;
+                        let in_grid = (0..3).all(|a| q[a] >= 0 && (q[a] as usize) < inner.dims[a]);
+                        if in_grid && inner.get(q[0] as usize, q[1] as usize, q[2] as usize) <= 0.0
+                        {
+                            continue;
+                        }
+                        let x = inner.world([q[0] as f64, q[1] as f64, q[2] as f64]);
+                        if outer.eval(&x) > 0.0 {
+                            count += 1;
+                            first.get_or_insert(x);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    first.map(|x| (x, count))
+}
+
 /// A level set sampled on a [`Volume`] (negative inside, world units), interpolated
 /// trilinearly. Outside the grid the domain is cut by the grid's box, so the mesh never leaves
 /// the image.
@@ -225,6 +263,46 @@ pub fn volume_level_set(vol: &Volume) -> crate::Result<std::borrow::Cow<'_, Volu
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A ball of radius `r` about `c` as a signed distance on a 20^3 grid of spacing 0.5.
+    fn ball_grid(c: Point<3>, r: f64) -> Volume {
+        let mut v = Volume::filled([20, 20, 20], 0.0);
+        v.spacing = [0.5; 3];
+        for k in 0..20 {
+            for j in 0..20 {
+                for i in 0..20 {
+                    let x = v.world([i as f64, j as f64, k as f64]);
+                    v.set(i, j, k, ((x - c).norm() - r) as f32);
+                }
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn a_region_that_pokes_out_of_the_domain_is_found_where_it_does() {
+        let domain = sphere(Point::<3>::repeat(5.0), 4.0);
+        // Well inside: nothing.
+        let inside = ball_grid(Point::<3>::repeat(5.0), 2.0);
+        assert_eq!(region_reaches_outside(&domain, &inside), None);
+        // Centred 3.5 from the domain's centre, radius 1.5: out by one unit along +x.
+        let c = Point::<3>::new(8.5, 5.0, 5.0);
+        let poking = ball_grid(c, 1.5);
+        let (x, n) = region_reaches_outside(&domain, &poking).expect("pokes out");
+        assert!(n > 0);
+        assert!(
+            domain.eval(&x) > 0.0 && (x - c).norm() <= 1.5 + 0.5 + 1e-9,
+            "{x}"
+        );
+        // The union with the domain has the region's surface as part of its boundary there,
+        // which the same region shifted inward by 2 does not.
+        let shifted = ball_grid(Point::<3>::new(6.5, 5.0, 5.0), 1.5);
+        assert_eq!(region_reaches_outside(&domain, &shifted), None);
+        // A region cut by its grid's border, inside a domain that goes on beyond it: inside.
+        let big = sphere(Point::<3>::repeat(5.0), 50.0);
+        let at_border = ball_grid(Point::<3>::new(0.0, 5.0, 5.0), 2.0);
+        assert_eq!(region_reaches_outside(&big, &at_border), None);
+    }
 
     #[test]
     fn grid_level_set_interpolates_a_linear_field_exactly() {

@@ -17,7 +17,8 @@ mod stuffing;
 mod surface;
 
 pub use implicit::{
-    ellipsoid, sphere, volume_level_set, Difference, FnLevelSet, GridLevelSet, LevelSet, Union,
+    ellipsoid, region_reaches_outside, sphere, volume_level_set, Difference, FnLevelSet,
+    GridLevelSet, LevelSet, Union,
 };
 pub use intersect::{self_intersections, SelfIntersections, TriangleContact};
 pub use split::{count_all_prescribed, split_prescribed_cells};

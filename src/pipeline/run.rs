@@ -275,6 +275,19 @@ impl Stages<3> for Dim<3> {
             Regions::Holes => meshing::stuff(&GridLevelSet::new(t0.domain)?, &opts)?,
             Regions::Csf => {
                 let outer = GridLevelSet::new(t0.psi)?;
+                if let Some((x, n)) = meshing::region_reaches_outside(&outer, t0.phi) {
+                    return Err(Error::bad_file(
+                        &s.scans[0].file,
+                        format!(
+                            "time 0: the ventricles reach the outside of the brain mask ({n} \
+                             voxel faces, one near ({:.3}, {:.3}, {:.3})): a CSF region must \
+                             be enclosed by tissue; in a crop, bound the domain by a box \
+                             ([boundary] outer = \"box\"), or mesh the ventricles as holes \
+                             ([mesh] regions = \"holes\")",
+                            x.x, x.y, x.z
+                        ),
+                    ));
+                }
                 let inner = GridLevelSet::new(t0.phi)?;
                 meshing::stuff_regions(&outer, &inner, &opts)?
             }
@@ -728,6 +741,23 @@ where
     )?;
     log.line(&note);
     rec.initial_mesh = note;
+    // The correspondence needs the mesh's boundary to have the segmentation's components; a
+    // lattice too coarse for a thin part splits or merges them. Said here, at the time at
+    // fault, rather than as a change of topology at the next time.
+    let (n_mesh, n_seg) = (
+        surface.components().1,
+        levelset::contour::<D>(&t0.domain, 0.0)?.components().1,
+    );
+    if n_mesh != n_seg {
+        return Err(Error::bad_file(
+            &t0.scan.file,
+            format!(
+                "time 0: the initial mesh's boundary has {n_mesh} components but the \
+                 segmentation's has {n_seg}: the mesh does not resolve the thin parts of the \
+                 segmentation; use a smaller [mesh] size"
+            ),
+        ));
+    }
     let initial_stats = QualityStats::of(&mesh);
     rec.initial = Some(initial_stats.clone());
     let part = Partition::of_mesh(&mesh);
