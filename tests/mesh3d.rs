@@ -148,14 +148,13 @@ fn csf_region_reaching_the_outside_is_refused_with_the_remedy() {
         (v, b)
     };
     let out = dir.path().join("csf.vtu");
-    let (v, b) = segment("0");
-    for size in ["2", "1"] {
+    let mesh_csf = |(v, b): &(PathBuf, PathBuf), size: &str| {
         let (code, _, err) = ventrack(&[
             "mesh",
             "--boundary",
-            s(&b),
+            s(b),
             "--ventricles",
-            s(&v),
+            s(v),
             "--regions",
             "csf",
             "--size",
@@ -163,6 +162,11 @@ fn csf_region_reaching_the_outside_is_refused_with_the_remedy() {
             "--out",
             s(&out),
         ]);
+        (code, err)
+    };
+    let open = segment("0");
+    for size in ["2", "1"] {
+        let (code, err) = mesh_csf(&open, size);
         assert_eq!(code, 2, "{err}");
         assert!(
             err.contains("v0.nii.gz")
@@ -172,20 +176,7 @@ fn csf_region_reaching_the_outside_is_refused_with_the_remedy() {
         );
         assert!(!out.exists());
     }
-    let (v, b) = segment("4");
-    let (code, _, err) = ventrack(&[
-        "mesh",
-        "--boundary",
-        s(&b),
-        "--ventricles",
-        s(&v),
-        "--regions",
-        "csf",
-        "--size",
-        "2",
-        "--out",
-        s(&out),
-    ]);
+    let (code, err) = mesh_csf(&segment("4"), "2");
     assert_eq!(code, 0, "{err}");
     let m = read3(&out);
     assert!(m.regions.contains(&TISSUE) && m.regions.contains(&CSF));
