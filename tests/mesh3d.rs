@@ -53,10 +53,14 @@ fn graded_pair(
     (u, g)
 }
 
-#[test]
-fn meshes_the_mni_ventricles_and_the_tissue_around_them() {
-    let dir = tempfile::tempdir().unwrap();
-    let (v, b) = (dir.path().join("v.nii.gz"), dir.path().join("b.nii.gz"));
+/// `ventrack segment` on the shipped MNI crop (mean filter 3, threshold 90) with a brain-mask
+/// closing of `closing` voxels: the ventricle and brain masks `v<closing>.nii.gz` and
+/// `b<closing>.nii.gz` in `dir`.
+fn segment_crop(dir: &Path, closing: &str) -> (PathBuf, PathBuf) {
+    let (v, b) = (
+        dir.join(format!("v{closing}.nii.gz")),
+        dir.join(format!("b{closing}.nii.gz")),
+    );
     let crop = data("mni_ventricles_crop.nii.gz");
     let (code, _, stderr) = ventrack(&[
         "segment",
@@ -65,12 +69,21 @@ fn meshes_the_mni_ventricles_and_the_tissue_around_them() {
         "3",
         "--threshold",
         "90",
+        "--brain-closing",
+        closing,
         "--out",
         s(&v),
         "--brain-out",
         s(&b),
     ]);
     assert_eq!(code, 0, "{stderr}");
+    (v, b)
+}
+
+#[test]
+fn meshes_the_mni_ventricles_and_the_tissue_around_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let (v, b) = segment_crop(dir.path(), "0");
     // The ventricles alone.
     let out = dir.path().join("v.vtu");
     let (code, stdout, stderr) = ventrack(&[
@@ -124,29 +137,7 @@ fn meshes_the_mni_ventricles_and_the_tissue_around_them() {
 #[test]
 fn csf_region_reaching_the_outside_is_refused_with_the_remedy() {
     let dir = tempfile::tempdir().unwrap();
-    let crop = data("mni_ventricles_crop.nii.gz");
-    let segment = |closing: &str| {
-        let (v, b) = (
-            dir.path().join(format!("v{closing}.nii.gz")),
-            dir.path().join(format!("b{closing}.nii.gz")),
-        );
-        let (code, _, stderr) = ventrack(&[
-            "segment",
-            s(&crop),
-            "--filter",
-            "3",
-            "--threshold",
-            "90",
-            "--brain-closing",
-            closing,
-            "--out",
-            s(&v),
-            "--brain-out",
-            s(&b),
-        ]);
-        assert_eq!(code, 0, "{stderr}");
-        (v, b)
-    };
+    let segment = |closing: &str| segment_crop(dir.path(), closing);
     let out = dir.path().join("csf.vtu");
     let mesh_csf = |(v, b): &(PathBuf, PathBuf), size: &str| {
         let (code, _, err) = ventrack(&[
