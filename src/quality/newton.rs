@@ -102,18 +102,25 @@ struct Group {
     cells: Vec<u32>,
 }
 
-/// The Hessian over the free vertices: block CSR with `D x D` blocks, both triangles stored,
-/// and for every objective cell the block slot of each pair of its local vertices.
+/// The Hessian over the free vertices: block CSR with `D x D` blocks, both triangles stored.
+/// The blocks on and above the diagonal are assembled from the cells; those below it are their
+/// transposes, kept apart so that they can be copied in parallel. For every objective cell, the
+/// upper block slot of each pair of its local vertices.
 struct BlockHessian<const D: usize> {
-    row_start: Vec<u32>,
-    col: Vec<u32>,
-    blocks: Vec<Jacobian<D>>,
-    /// Per objective cell, `(D+1)^2` slots (`i * (D+1) + j`), `u32::MAX` where a vertex is fixed.
+    /// Row `r`'s blocks with column `c >= r` (the diagonal first) are
+    /// `upper_start[r]..upper_start[r + 1]` of `upper_col` and `upper`.
+    upper_start: Vec<u32>,
+    upper_col: Vec<u32>,
+    upper: Vec<Jacobian<D>>,
+    /// Row `r`'s blocks with column `c < r`, likewise.
+    lower_start: Vec<u32>,
+    lower_col: Vec<u32>,
+    lower: Vec<Jacobian<D>>,
+    /// Per lower block `(r, c)`, the slot of the upper block `(c, r)`.
+    mirror: Vec<u32>,
+    /// Per objective cell, `(D+1)^2` upper slots (`i * (D+1) + j`), `u32::MAX` where a vertex
+    /// is fixed.
     slots: Vec<u32>,
-    /// Per free vertex, its diagonal slot.
-    diag: Vec<u32>,
-    /// Pairs (slot of block `(r, c)`, `r < c`; slot of block `(c, r)`).
-    mirror: Vec<(u32, u32)>,
     /// Row ranges of the parallel assembly: range `p` is `row_bounds[p]..row_bounds[p + 1]`,
     /// [`ASSEMBLY_ROWS`] rows each (the last one shorter).
     row_bounds: Vec<usize>,
@@ -124,8 +131,8 @@ struct BlockHessian<const D: usize> {
     phases: Vec<Vec<Group>>,
 }
 
-/// Adds cell `k`'s `q^2` gradient and Hessian to `grad` and `blocks`, which hold rows from
-/// `row0` and blocks from `block0` on (`slots`: the cells' block slots). Returns `q^2`, `None`
+/// Adds cell `k`'s `q^2` gradient and Hessian to `grad` and the upper `blocks`, which hold rows
+/// from `row0` and blocks from `block0` on (`slots`: the cells' upper slots). Returns `q^2`, `None`
 /// if the cell is inverted.
 #[inline]
 #[allow(clippy::too_many_arguments)]
@@ -200,25 +207,27 @@ where
                 }
             }
         }
-        let mut row_start = Vec::with_capacity(nf + 1);
-        let mut col = Vec::new();
-        row_start.push(0u32);
+        let (mut upper_start, mut lower_start) = (vec![0u32], vec![0u32]);
+        let (mut upper_col, mut lower_col) = (Vec::new(), Vec::new());
         for (r, a) in adj.iter_mut().enumerate() {
             a.push(r as u32);
             a.sort_unstable();
             a.dedup();
-            col.extend_from_slice(a);
-            row_start.push(col.len() as u32);
+            let split = a.partition_point(|&c| (c as usize) < r);
+            lower_col.extend_from_slice(&a[..split]);
+            upper_col.extend_from_slice(&a[split..]);
+            lower_start.push(lower_col.len() as u32);
+            upper_start.push(upper_col.len() as u32);
         }
+        // The slot of upper block `(r, c)`, `r <= c`.
         let find = |r: u32, c: u32| -> u32 {
             let (s, e) = (
-                row_start[r as usize] as usize,
-                row_start[r as usize + 1] as usize,
+                upper_start[r as usize] as usize,
+                upper_start[r as usize + 1] as usize,
             );
             // Invariant: (r, c) was inserted above for every pair of free vertices of a cell.
-            s as u32 + col[s..e].binary_search(&c).unwrap_or(0) as u32
+            s as u32 + upper_col[s..e].binary_search(&c).unwrap_or(0) as u32
         };
-        // Only blocks on or above the diagonal are assembled; the others are mirrored.
         let mut slots = vec![u32::MAX; obj.cells.len() * nv * nv];
         for k in 0..obj.cells.len() {
             let cell = obj.cell(k);
@@ -235,17 +244,11 @@ where
                 }
             }
         }
-        let mut mirror = Vec::new();
+        let mut mirror = Vec::with_capacity(lower_col.len());
         for r in 0..nf {
-            let s = row_start[r] as usize;
-            for (k, &c) in col[s..row_start[r + 1] as usize].iter().enumerate() {
-                if c as usize > r {
-                    mirror.push(((s + k) as u32, find(c, r as u32)));
-                }
-            }
+            let (s, e) = (lower_start[r] as usize, lower_start[r + 1] as usize);
+            mirror.extend(lower_col[s..e].iter().map(|&c| find(c, r as u32)));
         }
-        let diag = (0..nf as u32).map(|r| find(r, r)).collect();
-        let nnz = col.len();
         let n_ranges = nf.div_ceil(ASSEMBLY_ROWS).max(1);
         let row_bounds: Vec<usize> = (0..=n_ranges)
             .map(|p| (p * ASSEMBLY_ROWS).min(nf))
@@ -297,12 +300,14 @@ where
             groups(n_ranges, vec![(0, rest)]),
         ];
         BlockHessian {
-            row_start,
-            col,
-            blocks: vec![Jacobian::<D>::zeros(); nnz],
-            slots,
-            diag,
+            upper: vec![Jacobian::<D>::zeros(); upper_col.len()],
+            lower: vec![Jacobian::<D>::zeros(); lower_col.len()],
+            upper_start,
+            upper_col,
+            lower_start,
+            lower_col,
             mirror,
+            slots,
             row_bounds,
             phases,
         }
@@ -320,15 +325,19 @@ where
     #[inline(never)]
     fn assemble(&mut self, mesh: &Mesh<D>, obj: &Objective, grad: &mut [Point<D>]) -> Option<f64> {
         let BlockHessian {
-            row_start,
-            blocks,
+            upper_start,
+            upper: blocks,
+            lower,
             slots,
             mirror,
             row_bounds,
             phases,
             ..
         } = self;
-        blocks.fill(Jacobian::<D>::zeros());
+        blocks
+            .par_iter_mut()
+            .with_min_len(4096)
+            .for_each(|b| *b = Jacobian::<D>::zeros());
         grad.fill(Point::<D>::zeros());
         let reference = Reference::<D>::new();
         let new_h = || CellHessian {
@@ -345,7 +354,7 @@ where
                 let (mut g_at, mut b_at) = (0, 0);
                 for group in phase {
                     let (r0, r1) = (row_bounds[group.first], row_bounds[group.end]);
-                    let (b0, b1) = (row_start[r0] as usize, row_start[r1] as usize);
+                    let (b0, b1) = (upper_start[r0] as usize, upper_start[r1] as usize);
                     let (_, g) = std::mem::take(&mut g_rest).split_at_mut(r0 - g_at);
                     let (g, gr) = g.split_at_mut(r1 - r0);
                     let (_, b) = std::mem::take(&mut b_rest).split_at_mut(b0 - b_at);
@@ -380,9 +389,6 @@ where
                 sum += s?;
             }
         }
-        for &(up, low) in mirror.iter() {
-            blocks[low as usize] = blocks[up as usize].transpose();
-        }
         let inv_n = 1.0 / obj.n as f64;
         grad.par_iter_mut()
             .with_min_len(4096)
@@ -391,20 +397,29 @@ where
             .par_iter_mut()
             .with_min_len(4096)
             .for_each(|b| *b *= inv_n);
+        let blocks = &*blocks;
+        lower
+            .par_iter_mut()
+            .zip(mirror.par_iter())
+            .with_min_len(4096)
+            .for_each(|(b, &up)| *b = blocks[up as usize].transpose());
         Some(sum * inv_n)
     }
 
-    /// `y = H x`, row by row in parallel.
+    /// `y = H x`, row by row in parallel, each row's blocks summed by increasing column.
     #[inline(never)]
     fn apply(&self, x: &[Point<D>], y: &mut [Point<D>]) {
         y.par_iter_mut()
             .with_min_len(1024)
             .enumerate()
             .for_each(|(r, yr)| {
-                let (s, e) = (self.row_start[r] as usize, self.row_start[r + 1] as usize);
+                let row = |start: &[u32]| start[r] as usize..start[r + 1] as usize;
                 let mut acc = Point::<D>::zeros();
-                for k in s..e {
-                    acc += self.blocks[k] * x[self.col[k] as usize];
+                for k in row(&self.lower_start) {
+                    acc += self.lower[k] * x[self.lower_col[k] as usize];
+                }
+                for k in row(&self.upper_start) {
+                    acc += self.upper[k] * x[self.upper_col[k] as usize];
                 }
                 *yr = acc;
             });
@@ -413,11 +428,12 @@ where
     /// The block-diagonal preconditioner: the inverse of each `D x D` diagonal block where it
     /// is positive definite, else the inverse of its absolute diagonal.
     fn preconditioner(&self) -> Vec<Jacobian<D>> {
-        self.diag
+        // The diagonal block is the first upper block of its row.
+        self.upper_start[..self.upper_start.len() - 1]
             .par_iter()
             .with_min_len(1024)
             .map(|&s| {
-                let b = self.blocks[s as usize];
+                let b = self.upper[s as usize];
                 match b.cholesky() {
                     Some(ch) => ch.inverse(),
                     None => Jacobian::<D>::from_diagonal(&b.diagonal().map(|v| {
@@ -675,6 +691,7 @@ mod tests {
 
     /// Assembles `f`, the gradient and the blocks of `mesh` on a pool of `threads` threads.
     fn assembled(mesh: &Mesh<2>, threads: usize) -> (f64, Vec<Point<2>>, Vec<Jacobian<2>>) {
+        // The upper blocks, then the lower ones.
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
@@ -684,7 +701,7 @@ mod tests {
             let mut h = BlockHessian::<2>::new(&obj);
             let mut g = vec![Point::<2>::zeros(); obj.free.len()];
             let f = h.assemble(mesh, &obj, &mut g).unwrap();
-            (f, g, h.blocks)
+            (f, g, [h.upper, h.lower].concat())
         })
     }
 
@@ -728,7 +745,7 @@ mod tests {
         let mut h = BlockHessian::<2>::new(&obj);
         let mut g = vec![Point::<2>::zeros(); obj.free.len()];
         let f0 = h.assemble(&mesh, &obj, &mut g).unwrap();
-        let (g0, b0) = (g.clone(), h.blocks.clone());
+        let (g0, u0, l0) = (g.clone(), h.upper.clone(), h.lower.clone());
         // Throw a free vertex far out: some of its cells invert.
         let p = obj.free[obj.free.len() / 2] as usize;
         let saved = mesh.points[p];
@@ -737,6 +754,6 @@ mod tests {
         mesh.points[p] = saved;
         let f1 = h.assemble(&mesh, &obj, &mut g).unwrap();
         assert_eq!(f0.to_bits(), f1.to_bits());
-        assert!(g == g0 && h.blocks == b0);
+        assert!(g == g0 && h.upper == u0 && h.lower == l0);
     }
 }
