@@ -29,8 +29,7 @@ use std::path::Path;
 /// Point arrays `fixed` or `boundary_id` set the prescribed vertices; a cell array `region`
 /// sets the regions.
 pub fn read_legacy_vtk(path: &Path, opts: &ReadOptions) -> Result<AnyMesh> {
-    let bytes = load(path)?;
-    let f = parse(&bytes).map_err(|m| Error::bad_file(path, m))?;
+    let f = parsed(path)?;
     if f.dataset != Dataset::UnstructuredGrid {
         return Err(Error::bad_file(
             path,
@@ -59,9 +58,7 @@ fn mesh_of(f: Legacy, opts: &ReadOptions) -> Result<AnyMesh, String> {
 /// `UNSTRUCTURED_GRID` of triangles only (VTK type 5; a 3D surface). Other polygons and cells
 /// are refused: triangulate the surface first.
 pub fn read_legacy_vtk_surface(path: &Path) -> Result<AnySurface> {
-    let bytes = load(path)?;
-    let f = parse(&bytes).map_err(|m| Error::bad_file(path, m))?;
-    surface_of(f).map_err(|m| Error::bad_file(path, m))
+    surface_of(parsed(path)?).map_err(|m| Error::bad_file(path, m))
 }
 
 /// What a legacy VTK file holds.
@@ -76,8 +73,7 @@ pub enum LegacyData {
 /// Reads a legacy VTK file as what its `DATASET` says: `POLYDATA` as a surface, an
 /// `UNSTRUCTURED_GRID` as a mesh (for `convert`, which keeps the kind of its input).
 pub fn read_legacy_vtk_any(path: &Path, opts: &ReadOptions) -> Result<LegacyData> {
-    let bytes = load(path)?;
-    let f = parse(&bytes).map_err(|m| Error::bad_file(path, m))?;
+    let f = parsed(path)?;
     match f.dataset {
         Dataset::PolyData => surface_of(f).map(LegacyData::Surface),
         Dataset::UnstructuredGrid => mesh_of(f, opts).map(LegacyData::Mesh),
@@ -140,6 +136,12 @@ fn triangulate_hint(m: String) -> String {
     } else {
         m
     }
+}
+
+/// The file, loaded and parsed; errors name it.
+fn parsed(path: &Path) -> Result<Legacy> {
+    let bytes = load(path)?;
+    parse(&bytes).map_err(|m| Error::bad_file(path, m))
 }
 
 /// The file's bytes, gunzipped when they start with the gzip magic number.

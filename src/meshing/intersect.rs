@@ -468,48 +468,30 @@ mod tests {
 
     #[test]
     fn two_crossing_triangles_are_found_with_a_point_on_both() {
-        let s = surf(
-            &[
-                [0.0, 0.0, 0.0],
-                [2.0, 0.0, 0.0],
-                [0.0, 2.0, 0.0],
-                [0.5, 0.5, -1.0],
-                [0.5, 0.5, 1.0],
-                [3.0, 3.0, 0.5],
-            ],
-            &[0, 1, 2, 3, 4, 5],
-        );
-        let r = self_intersections(&s);
+        // A triangle in z = 0 and a second one whose lowest corner is at height `z` above the
+        // first one's interior.
+        let pair = |z: f64| {
+            surf(
+                &[
+                    [0.0, 0.0, 0.0],
+                    [2.0, 0.0, 0.0],
+                    [0.0, 2.0, 0.0],
+                    [0.5, 0.5, z],
+                    [0.5, 0.5, 1.0],
+                    [3.0, 3.0, 0.5],
+                ],
+                &[0, 1, 2, 3, 4, 5],
+            )
+        };
+        let r = self_intersections(&pair(-1.0));
         assert_eq!(r.pairs, 1);
         let c = r.first.unwrap();
         assert_eq!((c.a, c.b), (0, 1));
         assert!(c.point.z.abs() < 1e-12 && c.point.x >= 0.0 && c.point.x + c.point.y <= 2.0);
         // Moved up so that the second only touches the first with a corner: still a contact.
-        let touch = surf(
-            &[
-                [0.0, 0.0, 0.0],
-                [2.0, 0.0, 0.0],
-                [0.0, 2.0, 0.0],
-                [0.5, 0.5, 0.0],
-                [0.5, 0.5, 1.0],
-                [3.0, 3.0, 0.5],
-            ],
-            &[0, 1, 2, 3, 4, 5],
-        );
-        assert_eq!(self_intersections(&touch).pairs, 1);
+        assert_eq!(self_intersections(&pair(0.0)).pairs, 1);
         // Lifted off: none.
-        let apart = surf(
-            &[
-                [0.0, 0.0, 0.0],
-                [2.0, 0.0, 0.0],
-                [0.0, 2.0, 0.0],
-                [0.5, 0.5, 1e-300],
-                [0.5, 0.5, 1.0],
-                [3.0, 3.0, 0.5],
-            ],
-            &[0, 1, 2, 3, 4, 5],
-        );
-        assert_eq!(self_intersections(&apart).pairs, 0);
+        assert_eq!(self_intersections(&pair(1e-300)).pairs, 0);
     }
 
     #[test]

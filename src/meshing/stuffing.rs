@@ -1477,17 +1477,21 @@ mod graded_tests {
 
     /// The boundary facets of a mesh as sets of rounded coordinates (comparable across
     /// meshes whose vertices are numbered differently).
+    /// A facet by its corners' coordinates (rounded to 1e-9, sorted), comparable across meshes
+    /// whose vertices are numbered differently.
+    fn facet_key(m: &Mesh<3>, f: [u32; 3]) -> [[i64; 3]; 3] {
+        let mut k = f.map(|v| {
+            let p = m.points[v as usize];
+            [p.x, p.y, p.z].map(|x| (x * 1e9).round() as i64)
+        });
+        k.sort_unstable();
+        k
+    }
+
     fn boundary(m: &Mesh<3>) -> BTreeSet<[[i64; 3]; 3]> {
         m.boundary_facets()
             .chunks(3)
-            .map(|f| {
-                let mut k = [0, 1, 2].map(|i| {
-                    let p = m.points[f[i] as usize];
-                    [p.x, p.y, p.z].map(|x| (x * 1e9).round() as i64)
-                });
-                k.sort_unstable();
-                k
-            })
+            .map(|f| facet_key(m, [f[0], f[1], f[2]]))
             .collect()
     }
 
@@ -1579,12 +1583,9 @@ mod graded_tests {
         for c in 0..m.n_cells() {
             let cell = m.cell(c);
             for f in [[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]] {
-                let mut k = f.map(|i| {
-                    let p = m.points[cell[i] as usize];
-                    [p.x, p.y, p.z].map(|x| (x * 1e9).round() as i64)
-                });
-                k.sort_unstable();
-                seen.entry(k).or_insert_with(Vec::new).push(m.regions[c]);
+                seen.entry(facet_key(m, f.map(|i| cell[i])))
+                    .or_insert_with(Vec::new)
+                    .push(m.regions[c]);
             }
         }
         seen.into_iter()

@@ -132,8 +132,8 @@ struct BlockHessian<const D: usize> {
 }
 
 /// Adds cell `k`'s `q^2` gradient and Hessian to `grad` and the upper `blocks`, which hold rows
-/// from `row0` and blocks from `block0` on (`slots`: the cells' upper slots). Returns `q^2`, `None`
-/// if the cell is inverted.
+/// from `row0` and blocks from `block0` on (`slots`: the cells' upper slots). Returns `q^2`,
+/// `None` if the cell is inverted.
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn add_cell<const D: usize>(
