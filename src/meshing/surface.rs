@@ -26,13 +26,53 @@ pub const MAX_SURFACE_GRID_VOXELS: usize = 64 << 20;
 /// Whether every undirected edge of the triangle surface is shared by exactly two triangles:
 /// the surface is closed (watertight), whatever its orientation.
 pub fn is_closed(s: &Surface<3>) -> bool {
-    let mut e: Vec<(u32, u32)> = s
+    let u = edge_use(s);
+    u.open == 0 && u.many == 0
+}
+
+/// How the edges of a triangle surface are shared: `open` edges of one triangle, `many` of
+/// more than two, and the first of each (its vertices, a triangle holding it, and for `many`
+/// the number of triangles), in the order of the sorted edges.
+struct EdgeUse {
+    open: usize,
+    many: usize,
+    first_open: Option<(u32, u32, u32)>,
+    first_many: Option<((u32, u32, u32), usize)>,
+}
+
+fn edge_use(s: &Surface<3>) -> EdgeUse {
+    let mut e: Vec<(u32, u32, u32)> = s
         .facets
         .chunks_exact(3)
-        .flat_map(|f| (0..3).map(move |k| (f[k].min(f[(k + 1) % 3]), f[k].max(f[(k + 1) % 3]))))
+        .enumerate()
+        .flat_map(|(t, f)| {
+            (0..3).map(move |k| {
+                let (a, b) = (f[k], f[(k + 1) % 3]);
+                (a.min(b), a.max(b), t as u32)
+            })
+        })
         .collect();
     e.sort_unstable();
-    e.chunks(2).all(|w| w.len() == 2 && w[0] == w[1]) && e.windows(3).all(|w| w[0] != w[2])
+    let mut u = EdgeUse {
+        open: 0,
+        many: 0,
+        first_open: None,
+        first_many: None,
+    };
+    for run in e.chunk_by(|x, y| (x.0, x.1) == (y.0, y.1)) {
+        match run.len() {
+            2 => {}
+            1 => {
+                u.open += 1;
+                u.first_open = u.first_open.or(Some(run[0]));
+            }
+            _ => {
+                u.many += 1;
+                u.first_many = u.first_many.or(Some((run[0], run.len())));
+            }
+        }
+    }
+    u
 }
 
 /// Checks that a triangle surface bounds a domain: it is closed (every edge is shared by exactly
@@ -48,33 +88,12 @@ pub fn check_surface(s: &Surface<3>) -> Result<()> {
             s.n_facets()
         )));
     }
-    let mut e: Vec<(u32, u32, u32)> = s
-        .facets
-        .chunks_exact(3)
-        .enumerate()
-        .flat_map(|(t, f)| {
-            (0..3).map(move |k| {
-                let (a, b) = (f[k], f[(k + 1) % 3]);
-                (a.min(b), a.max(b), t as u32)
-            })
-        })
-        .collect();
-    e.sort_unstable();
-    let (mut open, mut many) = (0usize, 0usize);
-    let (mut first_open, mut first_many) = (None, None);
-    for run in e.chunk_by(|x, y| (x.0, x.1) == (y.0, y.1)) {
-        match run.len() {
-            2 => {}
-            1 => {
-                open += 1;
-                first_open = first_open.or(Some(run[0]));
-            }
-            _ => {
-                many += 1;
-                first_many = first_many.or(Some((run[0], run.len())));
-            }
-        }
-    }
+    let EdgeUse {
+        open,
+        many,
+        first_open,
+        first_many,
+    } = edge_use(s);
     let pt = |v: u32| fmt_point(&s.points[v as usize]);
     let mut what = Vec::new();
     if let Some((a, b, t)) = first_open {
