@@ -5,15 +5,28 @@
 use std::path::{Path, PathBuf};
 
 /// Everything that can go wrong in ventrack.
+///
+/// Each stage has its own cause enum (`ImageError`, `WarpError`, ...) carrying the numbers of
+/// the failure; the message is derived from it, and [`Error::exit_code`] follows the cause.
+/// Context (the file, the scan time) wraps a cause without turning it into a string.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    /// A file could not be read or parsed, or its content is not acceptable.
+    /// A file could not be parsed, or its content breaks its format (the parser's message).
     #[error("{}: {message}", path.display())]
     BadFile {
         /// The offending file.
         path: PathBuf,
         /// What is wrong with it.
         message: String,
+    },
+    /// A typed cause found in a file (a scan whose segmentation is empty, a mesh that is not
+    /// valid): the file names where, the cause says what.
+    #[error("{}: {source}", path.display())]
+    InFile {
+        /// The file concerned.
+        path: PathBuf,
+        /// The cause.
+        source: Box<Error>,
     },
     /// An input that is not a file (an argument, a mesh built in memory) is not acceptable.
     #[error("{0}")]
@@ -32,6 +45,30 @@ pub enum Error {
     /// A limit was hit or an algorithm failed at run time (input was fine).
     #[error("{0}")]
     Failed(String),
+    /// Reading, filtering, segmenting or registering an image.
+    #[error(transparent)]
+    Image(#[from] crate::image::ImageError),
+    /// Level sets: Chan-Vese, the normal evolution, contours, distances.
+    #[error(transparent)]
+    LevelSet(#[from] crate::levelset::LevelSetError),
+    /// Boundary vertices: resampling and the correspondence across times.
+    #[error(transparent)]
+    Boundary(#[from] crate::boundary::BoundaryError),
+    /// The initial mesh: triangulation, isosurface stuffing, surfaces.
+    #[error(transparent)]
+    Meshing(#[from] crate::meshing::MeshingError),
+    /// FEMWARP: assembly, the interior solve, the step control.
+    #[error(transparent)]
+    Warp(#[from] crate::warp::WarpError),
+    /// Mesh quality improvement.
+    #[error(transparent)]
+    Quality(#[from] crate::quality::QualityError),
+    /// File formats: what a reader or writer refuses.
+    #[error(transparent)]
+    Format(#[from] crate::io::FormatError),
+    /// The pipeline: scenarios and the run.
+    #[error(transparent)]
+    Track(#[from] crate::pipeline::TrackError),
 }
 
 impl Error {
@@ -39,9 +76,23 @@ impl Error {
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::BadFile { .. } | Error::BadInput(_) | Error::Mesh(_) => 2,
+            Error::InFile { source, .. } => source.exit_code(),
             Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => 2,
             Error::Io { .. } | Error::Failed(_) => 1,
+            Error::Image(e) => e.exit_code(),
+            Error::LevelSet(e) => e.exit_code(),
+            Error::Boundary(e) => e.exit_code(),
+            Error::Meshing(e) => e.exit_code(),
+            Error::Warp(e) => e.exit_code(),
+            Error::Quality(e) => e.exit_code(),
+            Error::Format(e) => e.exit_code(),
+            Error::Track(e) => e.exit_code(),
         }
+    }
+
+    /// True when the input is at fault (exit code 2), false for a failure at run time.
+    pub fn is_bad_input(&self) -> bool {
+        self.exit_code() == 2
     }
 
     /// A [`Error::BadFile`] for `path`.
@@ -60,12 +111,18 @@ impl Error {
         }
     }
 
-    /// Prefix a mesh or input error with the file it came from, turning it into a
-    /// [`Error::BadFile`]; other errors pass through.
+    /// Prefix an input error (exit code 2) with the file it came from; a typed cause keeps its
+    /// type inside [`Error::InFile`]. Failures at run time and errors that already name a file
+    /// pass through.
     pub fn in_file(self, path: impl AsRef<Path>) -> Self {
         match self {
             Error::Mesh(e) => Error::bad_file(path, e.to_string()),
             Error::BadInput(m) => Error::bad_file(path, m),
+            e @ (Error::BadFile { .. } | Error::InFile { .. } | Error::Io { .. }) => e,
+            e if e.is_bad_input() => Error::InFile {
+                path: path.as_ref().to_path_buf(),
+                source: Box::new(e),
+            },
             other => other,
         }
     }

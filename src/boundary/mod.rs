@@ -5,6 +5,9 @@
 //! own. [`track`] carries it through the later times' level sets so that vertex `i` is the same
 //! at every time.
 
+mod error;
+pub use error::BoundaryError;
+
 mod correspond;
 mod resample;
 

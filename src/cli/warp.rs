@@ -3,44 +3,13 @@
 
 use crate::geometry::{Dim, Dimension, Mesh, Point};
 use crate::io::{self, AnyMesh, Fields, ReadOptions};
-use crate::quality::cell_qualities;
+use crate::quality::{cell_qualities, Improver, Method};
 use crate::warp::{
     check_inputs, prescribed_positions, step_table_csv, step_table_markdown, warp, Backend, Mode,
-    Partition, SolverOptions, StepHook, StepRecord, WarpOptions,
+    Partition, SolverOptions, StepRecord, WarpOptions,
 };
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
-
-/// Mesh quality improvement after each accepted step.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Improve {
-    /// No improvement: the series shows FEMWARP alone.
-    None,
-    /// Feasible Newton on the inverse mean ratio.
-    Newton,
-    /// Feasible Newton, then the worst-element pattern search.
-    All,
-}
-
-/// Which stiffness matrix each step uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum ModeArg {
-    /// Re-assemble on the current mesh at every step.
-    SmallStep,
-    /// Keep the initial mesh's matrix.
-    Fixed,
-}
-
-/// Back end of the interior solve.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum SolverArg {
-    /// Direct in 2D and for small 3D meshes, conjugate gradients for large 3D ones.
-    Auto,
-    /// Sparse Cholesky.
-    Direct,
-    /// Preconditioned conjugate gradients.
-    Iterative,
-}
 
 /// Arguments of `ventrack warp`.
 #[derive(Debug, clap::Args)]
@@ -57,23 +26,24 @@ pub struct Args {
     /// time (default 0).
     #[arg(long, num_args = 1..)]
     pub times: Vec<f64>,
-    /// Mesh quality improvement after each step.
-    #[arg(long, value_enum, default_value = "none")]
-    pub improve: Improve,
+    /// Mesh quality improvement after each step. The default is none, unlike a scenario's
+    /// (all): a bare warp shows FEMWARP alone.
+    #[arg(long, value_enum, default_value_t = Method::None)]
+    pub improve: Method,
     /// Small-step (re-assemble at every step) or fixed weights.
-    #[arg(long, value_enum, default_value = "small-step")]
-    pub mode: ModeArg,
+    #[arg(long, value_enum, default_value_t = WarpOptions::default().mode)]
+    pub mode: Mode,
     /// Back end of the interior solve.
-    #[arg(long, value_enum, default_value = "auto")]
-    pub solver: SolverArg,
+    #[arg(long, value_enum, default_value_t = SolverOptions::default().backend)]
+    pub solver: Backend,
     /// Relative residual tolerance of conjugate gradients.
-    #[arg(long, default_value_t = 1e-10)]
+    #[arg(long, default_value_t = SolverOptions::default().rtol)]
     pub rtol: f64,
     /// Most halvings of one step.
-    #[arg(long, default_value_t = 30)]
+    #[arg(long, default_value_t = WarpOptions::default().max_halvings)]
     pub max_halvings: u32,
     /// Most accepted steps.
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = WarpOptions::default().max_steps)]
     pub max_steps: usize,
     /// Output folder.
     #[arg(long)]
@@ -123,31 +93,6 @@ fn read_source(path: &Path, opts: &ReadOptions) -> Result<AnyMesh> {
     })
 }
 
-/// The improvement hook for `--improve`.
-fn improvement_hook<'a, const D: usize>(improve: Improve) -> Result<Box<StepHook<'a, D>>>
-where
-    Dim<D>: Dimension<D>,
-{
-    match improve {
-        Improve::None => Ok(Box::new(
-            |_: &mut Mesh<D>, _: &crate::warp::StepInfo| Ok(()),
-        )),
-        // The per-step hook of Algorithm 1 (line 23): `quality`'s improver.
-        Improve::Newton => Ok(Box::new(crate::quality::step_hook::<
-            D,
-            crate::warp::StepInfo,
-        >(crate::quality::Improver::new(
-            crate::quality::Method::Newton,
-        )))),
-        Improve::All => Ok(Box::new(crate::quality::step_hook::<
-            D,
-            crate::warp::StepInfo,
-        >(crate::quality::Improver::new(
-            crate::quality::Method::All,
-        )))),
-    }
-}
-
 fn run_d<const D: usize>(mut mesh: Mesh<D>, args: &Args) -> Result<()>
 where
     Dim<D>: Dimension<D>,
@@ -178,7 +123,9 @@ where
             "times must be finite and increasing, got {times:?}"
         )));
     }
-    let mut hook = improvement_hook::<D>(args.improve)?;
+    // The per-step hook of Algorithm 1 (line 23): `quality`'s improver (none does nothing).
+    let mut hook =
+        crate::quality::step_hook::<D, crate::warp::StepInfo>(Improver::new(args.improve));
     check_inputs(&mesh, &part, &targets)?;
     // All input checks done: only now touch the output folder.
     let out = &args.out;
@@ -190,21 +137,15 @@ where
     }
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     let opts = WarpOptions {
-        mode: match args.mode {
-            ModeArg::SmallStep => Mode::SmallStep,
-            ModeArg::Fixed => Mode::FixedWeights,
-        },
+        mode: args.mode,
         solver: SolverOptions {
-            backend: match args.solver {
-                SolverArg::Auto => Backend::Auto,
-                SolverArg::Direct => Backend::Direct,
-                SolverArg::Iterative => Backend::Iterative,
-            },
+            backend: args.solver,
             rtol: args.rtol,
             ..Default::default()
         },
         max_halvings: args.max_halvings,
         max_steps: args.max_steps,
+        ..WarpOptions::default()
     };
     let initial = mesh.points.clone();
     let fields = |m: &Mesh<D>, t: f64| -> Fields {
@@ -239,7 +180,7 @@ where
         &part,
         &targets,
         &opts,
-        &mut *hook,
+        &mut hook,
         &mut |rec, raw, improved| {
             let s = rec.info.to;
             let k = (s.floor() as usize).min(m - 1);

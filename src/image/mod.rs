@@ -3,6 +3,9 @@
 //! [`median_filter`]) and segmentation ([`threshold`], [`otsu`], [`components`],
 //! [`segment_ventricles`], [`brain_mask`], [`mask_measure`]).
 
+mod error;
+pub use error::ImageError;
+
 mod dicom;
 mod distance;
 mod filter;

@@ -14,6 +14,9 @@
 //! Array names: point `boundary_id` (and `fixed` in legacy files), `displacement`; cell
 //! `region`, `inverse_mean_ratio`, `inverted`.
 
+mod error;
+pub use error::FormatError;
+
 mod grid;
 mod legacy;
 mod obj;

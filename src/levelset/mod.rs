@@ -7,6 +7,9 @@
 //! mean `c1`): ventrack's `phi` is the paper's `-phi`. [`chan_vese`] runs the paper's (and
 //! scikit-image's) scheme internally and returns ventrack's sign.
 
+mod error;
+pub use error::LevelSetError;
+
 mod chan_vese;
 mod contour;
 mod distance;

@@ -1,13 +1,45 @@
 //! Mesh generation: 2D constrained Delaunay with refinement, 3D tetrahedra from a level set.
 
+mod error;
+pub use error::MeshingError;
+
+/// Region label of brain tissue.
+pub const TISSUE: i32 = 0;
+/// Region label of cerebrospinal fluid (the ventricles, when meshed).
+pub const CSF: i32 = 1;
+
+/// How the ventricles enter the mesh: the scenario's `[mesh] regions` and `mesh --regions`.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum RegionMode {
+    /// The ventricles are holes (2D) or a cavity (3D): only the tissue is meshed.
+    #[default]
+    #[value(alias = "cavity")]
+    #[serde(alias = "cavity")]
+    Holes,
+    /// The ventricles are meshed as a second region ([`CSF`]) sharing a conforming interface
+    /// with the tissue.
+    Csf,
+}
+
 mod domain;
 pub mod shapes;
 mod triangulate;
 
 pub use domain::Domain;
 pub use triangulate::{
-    triangulate, BoundarySteiner, RegionMode, SmallAngle, SmallAngleCause, TriangulateOptions,
-    TriangulateReport, CSF, TISSUE,
+    triangulate, BoundarySteiner, SmallAngle, SmallAngleCause, TriangulateOptions,
+    TriangulateReport,
 };
 mod graded;
 mod implicit;

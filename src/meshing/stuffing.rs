@@ -25,7 +25,7 @@
 
 use super::graded::{self, GradedLattice, Node};
 use super::implicit::{Difference, LevelSet};
-use super::triangulate::{CSF, TISSUE};
+use super::{CSF, TISSUE};
 use crate::geometry::{simplex_measure, Mesh, Point};
 use crate::{Error, Result};
 use rayon::prelude::*;
@@ -1472,7 +1472,7 @@ mod graded_tests {
     use super::*;
     use crate::geometry::{simplex_angles, Surface};
     use crate::meshing::implicit::{ellipsoid, sphere, Difference};
-    use crate::meshing::triangulate::{CSF, TISSUE};
+    use crate::meshing::{CSF, TISSUE};
     use std::collections::BTreeSet;
 
     /// The boundary facets of a mesh as sets of rounded coordinates (comparable across

@@ -18,6 +18,7 @@
 //! meshed too as region [`CSF`] (1), conforming to the tissue along the ventricle boundary.
 
 use super::domain::Domain;
+use super::{RegionMode, CSF, TISSUE};
 use crate::geometry::{simplex_angles, Mesh, Point, Surface};
 use crate::{Error, Result};
 use spade::handles::FixedVertexHandle;
@@ -25,21 +26,6 @@ use spade::{
     AngleLimit, ConstrainedDelaunayTriangulation, DelaunayTriangulation, HasPosition, Point2,
     RefinementParameters, Triangulation,
 };
-
-/// Region label of brain tissue.
-pub const TISSUE: i32 = 0;
-/// Region label of cerebrospinal fluid (the ventricles, when meshed).
-pub const CSF: i32 = 1;
-
-/// How the ventricles (the holes of the boundary) are treated.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum RegionMode {
-    /// The ventricles are holes: only the tissue is meshed.
-    #[default]
-    Holes,
-    /// The ventricles are meshed as a second region ([`CSF`]) sharing the ventricle boundary.
-    Csf,
-}
 
 /// Controls of [`triangulate`], after Triangle's switches.
 #[derive(Debug, Clone, PartialEq)]

@@ -3,11 +3,17 @@
 //! correspondence -> initial mesh -> for each later time: warp with step control, improve each
 //! step -> write).
 
+use crate::meshing::RegionMode;
+use crate::quality::ImproveOptions;
+use crate::warp::WarpOptions;
 use crate::{Error, Result};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
+mod error;
 mod run;
+
+pub use error::TrackError;
 
 pub use run::{run, RunOptions, RunSummary};
 
@@ -35,10 +41,10 @@ pub struct Scenario {
     pub mesh: MeshConfig,
     /// FEMWARP and the step control.
     #[serde(default)]
-    pub warp: WarpConfig,
+    pub warp: WarpOptions,
     /// Mesh quality improvement after each step.
     #[serde(default)]
-    pub improve: ImproveConfig,
+    pub improve: ImproveOptions,
 }
 
 /// One scan: an image, stack, NIfTI volume or DICOM folder at a time after treatment.
@@ -152,17 +158,6 @@ impl Default for BoundaryConfig {
     }
 }
 
-/// Regions of the initial mesh.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum Regions {
-    /// Brain tissue only; the ventricles are holes.
-    #[default]
-    Holes,
-    /// Brain tissue (region 0) and CSF (region 1), sharing the ventricle boundary.
-    Csf,
-}
-
 /// Initial mesh controls.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -180,7 +175,7 @@ pub struct MeshConfig {
     pub grade: Option<f64>,
     /// Holes or a CSF region.
     #[serde(default)]
-    pub regions: Regions,
+    pub regions: RegionMode,
 }
 
 impl Default for MeshConfig {
@@ -189,102 +184,7 @@ impl Default for MeshConfig {
             min_angle: default_min_angle(),
             size: None,
             grade: None,
-            regions: Regions::default(),
-        }
-    }
-}
-
-/// FEMWARP mode.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum WarpMode {
-    /// Re-assemble the stiffness matrix on the current mesh at every step.
-    #[default]
-    SmallStep,
-    /// Keep the weights of the initial mesh.
-    Fixed,
-}
-
-/// How the warp from one time to the next is scheduled.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum Schedule {
-    /// One FEMWARP step per time (Simulation 1); an inverted cell is an error.
-    OneStep,
-    /// `steps` equal intermediate targets per time (Simulation 2), halved further if needed.
-    Intermediate,
-    /// Algorithm 1's automatic halving (Simulation 3).
-    #[default]
-    Auto,
-}
-
-/// Warp controls.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct WarpConfig {
-    /// Small-step or fixed weights.
-    #[serde(default)]
-    pub mode: WarpMode,
-    /// One step, intermediate targets, or automatic halving.
-    #[serde(default)]
-    pub schedule: Schedule,
-    /// Intermediate targets per time for `schedule = "intermediate"`.
-    #[serde(default = "default_steps")]
-    pub steps: usize,
-    /// Most halvings of one step.
-    #[serde(default = "default_max_halvings")]
-    pub max_halvings: usize,
-    /// Most steps from one time to the next.
-    #[serde(default = "default_max_steps")]
-    pub max_steps: usize,
-}
-
-impl Default for WarpConfig {
-    fn default() -> Self {
-        WarpConfig {
-            mode: WarpMode::default(),
-            schedule: Schedule::default(),
-            steps: default_steps(),
-            max_halvings: default_max_halvings(),
-            max_steps: default_max_steps(),
-        }
-    }
-}
-
-/// Which improvement runs after each step.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum ImproveMethod {
-    /// No improvement.
-    None,
-    /// Feasible Newton on the inverse mean ratio.
-    Newton,
-    /// Feasible Newton, then the worst-cell pattern search.
-    #[default]
-    All,
-}
-
-/// Improvement controls.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ImproveConfig {
-    /// None, Newton, or Newton and pattern search.
-    #[serde(default)]
-    pub method: ImproveMethod,
-    /// Newton stops when the relative change of the objective falls below this.
-    #[serde(default = "default_tol")]
-    pub tol: f64,
-    /// Pattern search runs while the worst cell's inverse mean ratio is above this.
-    #[serde(default = "default_ps_threshold")]
-    pub ps_threshold: f64,
-}
-
-impl Default for ImproveConfig {
-    fn default() -> Self {
-        ImproveConfig {
-            method: ImproveMethod::default(),
-            tol: default_tol(),
-            ps_threshold: default_ps_threshold(),
+            regions: RegionMode::default(),
         }
     }
 }
@@ -325,21 +225,6 @@ impl MeshConfig {
         self.grade
             .unwrap_or(if dim == 2 { DEFAULT_GRADE_2D } else { 0.0 })
     }
-}
-fn default_steps() -> usize {
-    8
-}
-fn default_max_halvings() -> usize {
-    20
-}
-fn default_max_steps() -> usize {
-    200
-}
-fn default_tol() -> f64 {
-    1e-6
-}
-fn default_ps_threshold() -> f64 {
-    3.0
 }
 
 impl Scenario {
@@ -454,8 +339,8 @@ threshold = 20
         assert_eq!(s.scans[1].filter, Some(4));
         assert_eq!(s.boundary.vertices, 225);
         assert_eq!(s.boundary.method, BoundaryMethod::LevelSet);
-        assert_eq!(s.warp.schedule, Schedule::Auto);
-        assert_eq!(s.improve.method, ImproveMethod::All);
+        assert_eq!(s.warp.schedule, crate::warp::Schedule::Auto);
+        assert_eq!(s.improve.method, crate::quality::Method::All);
     }
 
     #[test]

@@ -21,18 +21,15 @@ use std::path::{Path, PathBuf};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
-use super::{BoundaryMethod, ImproveMethod, Outer, Regions, Scan, Scenario, Schedule, WarpMode};
+use super::{BoundaryMethod, Outer, Scan, Scenario};
 use crate::boundary::{self, CarryParams};
 use crate::geometry::{Dim, Dimension, Mesh, Point, Surface};
 use crate::image::{self, Connectivity, SegmentParams, Side, Volume, VtiArray};
 use crate::io::{self, Fields};
 use crate::levelset::{self, Contour, EvolveParams, GridMap};
 use crate::meshing::{self, GridLevelSet, RegionMode, StuffingOptions, TriangulateOptions};
-use crate::quality::{
-    cell_qualities, feasible_newton, pattern_search, NewtonOptions, PatternSearchOptions,
-    QualityStats,
-};
-use crate::warp::{self, Mode, Partition, StepInfo, WarpOptions};
+use crate::quality::{cell_qualities, QualityStats};
+use crate::warp::{self, Partition, StepInfo, WarpOptions};
 use crate::{Error, Result};
 
 /// How a run behaves.
@@ -228,10 +225,7 @@ impl Stages<2> for Dim<2> {
             min_angle: s.mesh.min_angle,
             max_area: s.mesh.size.map(TriangulateOptions::area_for_size),
             grade: s.mesh.grade(2),
-            regions: match s.mesh.regions {
-                Regions::Holes => RegionMode::Holes,
-                Regions::Csf => RegionMode::Csf,
-            },
+            regions: s.mesh.regions,
             ..TriangulateOptions::default()
         };
         let r = meshing::triangulate(&surface, &opts)?;
@@ -272,8 +266,8 @@ impl Stages<3> for Dim<3> {
             ..StuffingOptions::default()
         };
         let mesh = match s.mesh.regions {
-            Regions::Holes => meshing::stuff(&GridLevelSet::new(t0.domain)?, &opts)?,
-            Regions::Csf => {
+            RegionMode::Holes => meshing::stuff(&GridLevelSet::new(t0.domain)?, &opts)?,
+            RegionMode::Csf => {
                 let outer = GridLevelSet::new(t0.psi)?;
                 if let Some((x, n)) = meshing::region_reaches_outside(&outer, t0.phi) {
                     return Err(Error::bad_file(
@@ -824,21 +818,10 @@ where
         ..CarryParams::default()
     };
     let wopts = WarpOptions {
-        mode: match s.warp.mode {
-            WarpMode::SmallStep => Mode::SmallStep,
-            WarpMode::Fixed => Mode::FixedWeights,
-        },
-        max_halvings: match s.warp.schedule {
-            Schedule::OneStep => 0,
-            _ => s.warp.max_halvings as u32,
-        },
-        max_steps: s.warp.max_steps,
-        ..WarpOptions::default()
+        max_halvings: s.warp.halvings_allowed(),
+        ..s.warp
     };
-    let newton = NewtonOptions {
-        tol: s.improve.tol,
-        ..NewtonOptions::default()
-    };
+    let improver = s.improve.improver();
     let mut boundary_now = surface.clone();
     let mut step_count = 0usize;
     for (t, d) in times.iter().enumerate().skip(1) {
@@ -863,39 +846,22 @@ where
             .map(|&p| c.surface.points[surface_of[p as usize] as usize])
             .collect();
         let source = warp::prescribed_positions(&mesh, &part);
-        let targets: Vec<Vec<Point<D>>> = match s.warp.schedule {
-            Schedule::Intermediate => (1..=s.warp.steps)
-                .map(|k| {
-                    let f = k as f64 / s.warp.steps as f64;
-                    source
-                        .iter()
-                        .zip(&goal)
-                        .map(|(a, b)| a + (b - a) * f)
-                        .collect()
-                })
-                .collect(),
-            _ => vec![goal],
-        };
+        let targets = s.warp.targets(&source, goal);
         let m = targets.len() as f64;
         let (t_prev, t_now) = (times[t - 1].scan.time, d.scan.time);
         let real_time = |to: f64| t_prev + (to / m) * (t_now - t_prev);
         // Improvement figures of each step, filled by the hook, read by the observer.
         let improved: RefCell<StepImprovement> = RefCell::new((0, None, None, None));
         let mut hook = |mesh: &mut Mesh<D>, _: &StepInfo| -> Result<()> {
-            let mut r = (0, None, None, None);
-            if s.improve.method != ImproveMethod::None {
-                let n = feasible_newton(mesh, &newton)?;
-                r.0 = n.iterations;
-                r.1 = Some(n.f_before);
-                r.2 = Some(n.f_after);
-                if s.improve.method == ImproveMethod::All
-                    && QualityStats::of(mesh).max > s.improve.ps_threshold
-                {
-                    let p = pattern_search(mesh, &PatternSearchOptions::default())?;
-                    r.3 = Some((p.worst_before, p.worst_after));
-                }
-            }
-            *improved.borrow_mut() = r;
+            let r = improver.improve(mesh)?;
+            *improved.borrow_mut() = (
+                r.newton.as_ref().map_or(0, |n| n.iterations),
+                r.newton.as_ref().map(|n| n.f_before),
+                r.newton.as_ref().map(|n| n.f_after),
+                r.pattern_search
+                    .as_ref()
+                    .map(|p| (p.worst_before, p.worst_after)),
+            );
             Ok(())
         };
         let mut rows: Vec<StepRow> = Vec::new();

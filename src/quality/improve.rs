@@ -8,31 +8,78 @@ use super::untangle::{untangle, UntangleOptions, UntangleReport};
 use crate::geometry::{Dim, Dimension, Mesh};
 use crate::{Error, Result};
 
-/// Which improvement to run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Which improvement to run: the scenario's `[improve] method`, `improve --method` and
+/// `warp --improve`.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
 pub enum Method {
+    /// No improvement.
+    None,
     /// Feasible Newton on the mean square inverse mean ratio.
     Newton,
     /// Worst-cell pattern search.
+    #[serde(rename = "ps")]
+    #[value(name = "ps")]
     PatternSearch,
     /// Untangling only.
     Untangle,
-    /// Untangling where needed, then feasible Newton, then the pattern search.
+    /// Untangling where needed, then feasible Newton, then the pattern search (where the
+    /// worst cell is above [`Improver::ps_threshold`]).
+    #[default]
     All,
 }
 
 impl std::str::FromStr for Method {
     type Err = Error;
     fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "newton" => Ok(Method::Newton),
-            "ps" => Ok(Method::PatternSearch),
-            "untangle" => Ok(Method::Untangle),
-            "all" => Ok(Method::All),
-            other => Err(Error::BadInput(format!(
-                "unknown improvement method '{other}' (expected newton, ps, untangle or all)"
-            ))),
+        <Method as clap::ValueEnum>::from_str(s, false).map_err(|_| {
+            Error::BadInput(format!(
+                "unknown improvement method '{s}' (expected none, newton, ps, untangle or all)"
+            ))
+        })
+    }
+}
+
+/// The improvement after every FEMWARP step: the scenario's `[improve]` section.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ImproveOptions {
+    /// What to run.
+    pub method: Method,
+    /// Feasible Newton stops when the relative change of the objective falls below this.
+    pub tol: f64,
+    /// With [`Method::All`], the pattern search runs when the worst cell's inverse mean ratio
+    /// is above this.
+    pub ps_threshold: f64,
+}
+
+impl Default for ImproveOptions {
+    fn default() -> Self {
+        ImproveOptions {
+            method: Method::All,
+            tol: NewtonOptions::default().tol,
+            ps_threshold: 3.0,
         }
+    }
+}
+
+impl ImproveOptions {
+    /// The improver these options describe.
+    pub fn improver(&self) -> Improver {
+        let mut i = Improver::new(self.method);
+        i.newton.tol = self.tol;
+        i.ps_threshold = Some(self.ps_threshold);
+        i
     }
 }
 
@@ -58,6 +105,9 @@ pub struct Improver {
     pub pattern_search: PatternSearchOptions,
     /// Untangling's parameters.
     pub untangle: UntangleOptions,
+    /// With [`Method::All`], the pattern search runs only where the worst cell's inverse mean
+    /// ratio is above this (always when `None`).
+    pub ps_threshold: Option<f64>,
 }
 
 impl Improver {
@@ -68,6 +118,7 @@ impl Improver {
             newton: NewtonOptions::default(),
             pattern_search: PatternSearchOptions::default(),
             untangle: UntangleOptions::default(),
+            ps_threshold: None,
         }
     }
 
@@ -79,6 +130,7 @@ impl Improver {
     {
         let mut r = ImproveReport::default();
         match self.method {
+            Method::None => {}
             Method::Newton => r.newton = Some(feasible_newton(mesh, &self.newton)?),
             Method::PatternSearch => {
                 r.pattern_search = Some(pattern_search(mesh, &self.pattern_search)?)
@@ -87,7 +139,10 @@ impl Improver {
             Method::All => {
                 r.untangle = Some(untangle(mesh, &self.untangle)?);
                 r.newton = Some(feasible_newton(mesh, &self.newton)?);
-                r.pattern_search = Some(pattern_search(mesh, &self.pattern_search)?);
+                let worst = || crate::quality::QualityStats::of(mesh).max;
+                if self.ps_threshold.is_none_or(|t| worst() > t) {
+                    r.pattern_search = Some(pattern_search(mesh, &self.pattern_search)?);
+                }
             }
         }
         Ok(r)

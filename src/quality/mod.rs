@@ -2,6 +2,9 @@
 //! statistics of the paper's tables, and mesh quality improvement (the paper's Section 4.6):
 //! feasible Newton on eq. (6), the worst-cell pattern search, and untangling.
 
+mod error;
+pub use error::QualityError;
+
 mod metric;
 mod stats;
 
@@ -11,7 +14,7 @@ pub mod objective;
 pub mod pattern_search;
 pub mod untangle;
 
-pub use improve::{hook_from_arg, step_hook, ImproveReport, Improver, Method};
+pub use improve::{hook_from_arg, step_hook, ImproveOptions, ImproveReport, Improver, Method};
 pub use metric::{inverse_mean_ratio, inverse_mean_ratio_gradient, CellQuality};
 pub use newton::{feasible_newton, NewtonOptions, NewtonReport, Termination};
 pub use objective::{

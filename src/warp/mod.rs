@@ -4,6 +4,9 @@
 //! that halves toward the reached boundary until no cell inverts ([`step_control`]). One code
 //! path for triangles and tetrahedra.
 
+mod error;
+pub use error::WarpError;
+
 pub mod assembly;
 pub mod solve;
 pub mod step_control;
@@ -14,6 +17,6 @@ pub use solve::{
 };
 pub use step_control::{
     check_inputs, count_inverted, first_inverted, no_improvement, prescribed_positions,
-    step_table_csv, step_table_markdown, warp, Mode, StepHook, StepInfo, StepObserver, StepRecord,
-    WarpOptions,
+    step_table_csv, step_table_markdown, warp, Mode, Schedule, StepHook, StepInfo, StepObserver,
+    StepRecord, WarpOptions,
 };

@@ -20,8 +20,20 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 use rayon::prelude::*;
 
-/// Which back end solves `A_I X_I = B`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// Which back end solves `A_I X_I = B`: the scenario's `[warp.solver] backend` and
+/// `warp --solver`.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
 pub enum Backend {
     /// Direct in 2D and for small 3D systems, iterative for large 3D ones (3D Cholesky fills
     /// in badly).
@@ -33,8 +45,9 @@ pub enum Backend {
     Iterative,
 }
 
-/// Settings of the interior solve.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Settings of the interior solve (the scenario's `[warp.solver]`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct SolverOptions {
     /// The back end.
     pub backend: Backend,

@@ -16,26 +16,67 @@ use crate::quality::QualityStats;
 use crate::{Error, Result};
 use rayon::prelude::*;
 
-/// Which stiffness matrix each step uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// Which stiffness matrix each step uses: the scenario's `[warp] mode` and `warp --mode`.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
 pub enum Mode {
     /// Re-assemble `A` on the current mesh at every step (small-step FEMWARP, the paper's
     /// reference 73).
     #[default]
     SmallStep,
     /// Keep `A` of the initial mesh (the warp is then linear in the boundary motion).
+    #[serde(rename = "fixed")]
+    #[value(name = "fixed")]
     FixedWeights,
 }
 
-/// Settings of a warp.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// How the warp from one time to the next is scheduled: the scenario's `[warp] schedule`.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum Schedule {
+    /// One FEMWARP step per time (Simulation 1); an inverted cell is an error.
+    OneStep,
+    /// `steps` equal intermediate targets per time (Simulation 2), halved further if needed.
+    Intermediate,
+    /// Algorithm 1's automatic halving (Simulation 3).
+    #[default]
+    Auto,
+}
+
+/// Settings of a warp: the scenario's `[warp]` section and the flags of `ventrack warp`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct WarpOptions {
     /// Small-step or fixed-weights.
     pub mode: Mode,
+    /// One step, intermediate targets, or automatic halving.
+    pub schedule: Schedule,
+    /// Intermediate targets per time for [`Schedule::Intermediate`].
+    pub steps: usize,
     /// The interior solve.
     pub solver: SolverOptions,
     /// Most halvings of one step before giving up (the step fraction would fall below
-    /// `(1/2)^max_halvings`).
+    /// `(1/2)^max_halvings`); [`Schedule::OneStep`] allows none.
     pub max_halvings: u32,
     /// Most accepted steps over the whole schedule.
     pub max_steps: usize,
@@ -45,9 +86,46 @@ impl Default for WarpOptions {
     fn default() -> Self {
         WarpOptions {
             mode: Mode::SmallStep,
+            schedule: Schedule::Auto,
+            steps: 8,
             solver: SolverOptions::default(),
-            max_halvings: 30,
-            max_steps: 1000,
+            max_halvings: 20,
+            max_steps: 200,
+        }
+    }
+}
+
+impl WarpOptions {
+    /// The halvings allowed per step under the schedule (none for [`Schedule::OneStep`]).
+    pub fn halvings_allowed(&self) -> u32 {
+        match self.schedule {
+            Schedule::OneStep => 0,
+            _ => self.max_halvings,
+        }
+    }
+
+    /// The targets of one warp from `source` to `goal` under the schedule: `steps` equal
+    /// intermediate targets for [`Schedule::Intermediate`], else `goal` alone.
+    pub fn targets<const D: usize>(
+        &self,
+        source: &[Point<D>],
+        goal: Vec<Point<D>>,
+    ) -> Vec<Vec<Point<D>>>
+    where
+        Dim<D>: Dimension<D>,
+    {
+        match self.schedule {
+            Schedule::Intermediate => (1..=self.steps)
+                .map(|k| {
+                    let f = k as f64 / self.steps as f64;
+                    source
+                        .iter()
+                        .zip(&goal)
+                        .map(|(a, b)| a + (b - a) * f)
+                        .collect()
+                })
+                .collect(),
+            _ => vec![goal],
         }
     }
 }

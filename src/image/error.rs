@@ -1,0 +1,13 @@
+//! The typed causes of this stage's errors: each variant carries the numbers of the failure,
+//! its message is derived from them, and [`ImageError::exit_code`] says whose fault it is.
+
+/// Why an image cannot be read, filtered, segmented or registered.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ImageError {}
+
+impl ImageError {
+    /// 2 when the input is at fault, 1 for a limit or a failure at run time.
+    pub fn exit_code(&self) -> i32 {
+        match *self {}
+    }
+}
