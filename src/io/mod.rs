@@ -22,6 +22,7 @@ mod legacy;
 mod obj;
 mod polyline_csv;
 mod pvd;
+pub mod record;
 mod targets;
 mod vti;
 mod vtp;

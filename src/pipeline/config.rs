@@ -1,0 +1,128 @@
+//! The settings of a tracking run, one type per concept: the scenario file's sections and the
+//! library's [`TrackConfig`] are the same types, so a default lives in one place.
+
+use crate::meshing::RegionMode;
+use crate::quality::ImproveOptions;
+use crate::warp::WarpOptions;
+use serde::{Deserialize, Serialize};
+
+/// Everything [`track`](super::track) needs besides the scans.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrackConfig {
+    /// Rigid registration of every later scan to the first.
+    pub registration: bool,
+    /// How boundaries are found and sampled.
+    pub boundary: BoundaryConfig,
+    /// Initial mesh controls.
+    pub mesh: MeshConfig,
+    /// FEMWARP and the step control.
+    pub warp: WarpOptions,
+    /// Mesh quality improvement after each step.
+    pub improve: ImproveOptions,
+}
+
+/// How the boundaries are found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BoundaryMethod {
+    /// Trace each time's segmentation independently and resample it (Simulations 1 and 2).
+    Traced,
+    /// Carry the first time's vertices to each later segmentation by the constant-speed
+    /// normal evolution of the level set (Simulation 3).
+    #[default]
+    LevelSet,
+}
+
+/// The outer boundary of the meshed domain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Outer {
+    /// The brain mask's boundary (threshold, hole filling, largest component).
+    #[default]
+    Brain,
+    /// A box inset `box_margin` voxels from the image border, held fixed.
+    Box,
+}
+
+/// Boundary controls: the scenario's `[boundary]` section.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BoundaryConfig {
+    /// Traced or level set.
+    pub method: BoundaryMethod,
+    /// Vertices per ventricle boundary component (the paper used 225).
+    pub vertices: usize,
+    /// Vertices on the outer brain boundary.
+    pub brain_vertices: usize,
+    /// Track the outer brain boundary too (it grows in the paper's Fig. 14); when false it is
+    /// held fixed.
+    pub track_brain: bool,
+    /// The outer boundary of the domain: the brain mask's, or a box inset from the image border
+    /// (for crops that hold brain tissue up to their border); the box is held fixed.
+    pub outer: Outer,
+    /// Inset of the box from the image border, in voxels (`outer = "box"`).
+    pub box_margin: usize,
+    /// Constant-speed evolution stops after this many iterations without a lower symmetric
+    /// difference with the target segmentation.
+    pub patience: usize,
+    /// Correspondence: largest distance of a carried vertex to the target boundary (voxels).
+    pub tolerance: f64,
+    /// Correspondence: bound on the change of the extremes of the relative vertex spacing.
+    pub max_spacing_ratio: f64,
+}
+
+impl Default for BoundaryConfig {
+    fn default() -> Self {
+        let carry = crate::boundary::CarryParams::default();
+        BoundaryConfig {
+            method: BoundaryMethod::default(),
+            vertices: 225,
+            brain_vertices: 200,
+            track_brain: true,
+            outer: Outer::default(),
+            box_margin: 2,
+            patience: crate::levelset::EvolveParams::default().patience,
+            tolerance: carry.tolerance,
+            max_spacing_ratio: carry.max_spacing_ratio,
+        }
+    }
+}
+
+/// Initial mesh controls: the scenario's `[mesh]` section.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MeshConfig {
+    /// Minimum angle in degrees (2D).
+    pub min_angle: f64,
+    /// Target edge length near the ventricles (world units; in 3D the lattice spacing); when
+    /// absent, from the boundary spacing in 2D and twice the voxel size in 3D.
+    pub size: Option<f64>,
+    /// Grading: the edge length grows as `h0 + grade * d` with the distance `d` to the
+    /// boundary (0 = uniform). When absent: 0.3 in 2D, 0 (the uniform lattice) in 3D.
+    pub grade: Option<f64>,
+    /// Holes or a CSF region.
+    pub regions: RegionMode,
+}
+
+impl Default for MeshConfig {
+    fn default() -> Self {
+        MeshConfig {
+            min_angle: crate::meshing::TriangulateOptions::default().min_angle,
+            size: None,
+            grade: None,
+            regions: RegionMode::default(),
+        }
+    }
+}
+
+/// The 2D mesher's default grading.
+pub const DEFAULT_GRADE_2D: f64 = 0.3;
+
+impl MeshConfig {
+    /// The grading in dimension `dim`: as given, else 0.3 in 2D and 0 in 3D.
+    pub fn grade(&self, dim: usize) -> f64 {
+        self.grade
+            .unwrap_or(if dim == 2 { DEFAULT_GRADE_2D } else { 0.0 })
+    }
+}

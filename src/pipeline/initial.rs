@@ -1,0 +1,113 @@
+//! The initial mesh of the first time, the one part of the run that differs by dimension:
+//! constrained Delaunay triangles from the resampled boundary loops in 2D, isosurface stuffing
+//! of the domain level set in 3D.
+
+use super::{Segmented, TrackConfig, TrackError};
+use crate::boundary;
+use crate::geometry::{Dim, Dimension, Mesh, Surface};
+use crate::levelset;
+use crate::meshing::{self, GridLevelSet, RegionMode, StuffingOptions, TriangulateOptions};
+use crate::Result;
+
+/// The initial mesh, the boundary surface whose points are carried to the later times, the
+/// mesh vertex of every surface point, and a line for the log.
+pub struct InitialMesh<const D: usize> {
+    /// The mesh of the first time.
+    pub mesh: Mesh<D>,
+    /// Its boundary and interfaces, as carried to the later times.
+    pub surface: Surface<D>,
+    /// The mesh vertex of every surface point.
+    pub vertex_of: Vec<u32>,
+    /// How it was made, for the log and the report.
+    pub note: String,
+}
+
+/// Makes the initial mesh in dimension `D`.
+pub trait Mesher<const D: usize>
+where
+    Dim<D>: Dimension<D>,
+{
+    /// The initial mesh of the first time `t0`.
+    fn initial_mesh(config: &TrackConfig, t0: &Segmented) -> Result<InitialMesh<D>>;
+}
+
+impl Mesher<2> for Dim<2> {
+    fn initial_mesh(config: &TrackConfig, t0: &Segmented) -> Result<InitialMesh<2>> {
+        let (b, m) = (&config.boundary, &config.mesh);
+        let outer = boundary::resample(&levelset::contour::<2>(&t0.psi, 0.0)?, b.brain_vertices)?;
+        let vent = boundary::resample(&levelset::contour::<2>(&t0.phi, 0.0)?, b.vertices)?;
+        let mut loops = boundary::loops_of(&outer)?;
+        loops.extend(boundary::loops_of(&vent)?);
+        // Outer boundaries counter-clockwise, ventricles (holes) clockwise.
+        let surface = meshing::Domain::orient_loops(&Surface::from_loops(&loops)?)?;
+        let opts = TriangulateOptions {
+            min_angle: m.min_angle,
+            max_area: m.size.map(TriangulateOptions::area_for_size),
+            grade: m.grade(2),
+            regions: m.regions,
+            ..TriangulateOptions::default()
+        };
+        let r = meshing::triangulate(&surface, &opts)?;
+        let note = format!(
+            "initial mesh (constrained Delaunay, min angle {}, size {:.3}): {} vertices, {} \
+             triangles; {} cells below the minimum angle (forced by the input), {} cells with \
+             only prescribed vertices",
+            m.min_angle,
+            r.size,
+            r.mesh.n_points(),
+            r.mesh.n_cells(),
+            r.small_angles.len(),
+            r.all_prescribed.len()
+        );
+        Ok(InitialMesh {
+            vertex_of: (0..r.input_points as u32).collect(),
+            mesh: r.mesh,
+            surface,
+            note,
+        })
+    }
+}
+
+impl Mesher<3> for Dim<3> {
+    fn initial_mesh(config: &TrackConfig, t0: &Segmented) -> Result<InitialMesh<3>> {
+        let m = &config.mesh;
+        let h = m
+            .size
+            .unwrap_or_else(|| 2.0 * levelset::min_spacing(&t0.domain));
+        let opts = StuffingOptions {
+            size: h,
+            split_prescribed: true,
+            grade: m.grade(3),
+            ..StuffingOptions::default()
+        };
+        let mesh = match m.regions {
+            RegionMode::Holes => meshing::stuff(&GridLevelSet::new(&t0.domain)?, &opts)?,
+            RegionMode::Csf => {
+                let outer = GridLevelSet::new(&t0.psi)?;
+                if let Some((x, n)) = meshing::region_reaches_outside(&outer, &t0.phi) {
+                    return Err(TrackError::CsfReachesOutside {
+                        faces: n,
+                        near: [x.x, x.y, x.z],
+                    }
+                    .into());
+                }
+                let inner = GridLevelSet::new(&t0.phi)?;
+                meshing::stuff_regions(&outer, &inner, &opts)?
+            }
+        };
+        let (surface, vertex_of) = boundary::mesh_boundary(&mesh)?;
+        let note = format!(
+            "initial mesh (isosurface stuffing, lattice {h:.3}): {} vertices, {} tetrahedra, {} \
+             boundary and interface vertices",
+            mesh.n_points(),
+            mesh.n_cells(),
+            vertex_of.len()
+        );
+        Ok(InitialMesh {
+            mesh,
+            surface,
+            vertex_of,
+            note,
+        })
+    }
+}

@@ -1,0 +1,258 @@
+//! The scans of a run and what the first stages make of each: registration to the first scan,
+//! denoising and segmentation, the level sets of the ventricles, of the outer boundary and of
+//! the meshed domain (`max(outer, -ventricles)`), and the constant-speed evolution from the
+//! previous time (Simulation 3).
+
+use std::marker::PhantomData;
+
+use super::{BoundaryMethod, Outer, Sink, TrackConfig, TrackError};
+use crate::image::{self, Connectivity, SegmentParams, Side, Volume};
+use crate::levelset::{self, EvolveParams};
+use crate::{Error, Result};
+
+/// One scan of a `D`-dimensional run: an image at a time, how to segment it, and its true
+/// ventricle mask when known (phantoms).
+#[derive(Debug, Clone)]
+pub struct Scan<const D: usize> {
+    /// A name for messages and the report (the file it came from, say).
+    pub name: String,
+    /// Time of the scan (any unit; the series time).
+    pub time: f64,
+    /// The image (depth 1 in 2D).
+    pub image: Volume,
+    /// Denoising, threshold, seeds and components of the ventricle segmentation.
+    pub segmentation: SegmentParams,
+    /// Threshold of the brain mask (tissue above it); Otsu's when `None`.
+    pub brain_threshold: Option<f64>,
+    /// The true ventricle mask, same grid as the image.
+    pub truth: Option<Volume>,
+    dim: PhantomData<[(); D]>,
+}
+
+impl<const D: usize> Scan<D> {
+    /// A scan with the default segmentation (Otsu's threshold, ventricles darker, the largest
+    /// component off the border). Refuses an image of another dimension than `D`.
+    pub fn new(name: impl Into<String>, time: f64, image: Volume) -> Result<Self> {
+        let found = if image.is_2d() { 2 } else { 3 };
+        if found != D {
+            return Err(TrackError::WrongDimension { found, expected: D }.into());
+        }
+        Ok(Scan {
+            name: name.into(),
+            time,
+            image,
+            segmentation: SegmentParams {
+                keep: 1,
+                connectivity: Connectivity::Face,
+                ..SegmentParams::default()
+            },
+            brain_threshold: None,
+            truth: None,
+            dim: PhantomData,
+        })
+    }
+
+    /// The true mask, checked against the image's grid (and for a boundary) and binarised.
+    pub fn with_truth(mut self, truth: Volume) -> Result<Self> {
+        if truth.dims != self.image.dims {
+            return Err(TrackError::TruthSizeDiffers {
+                found: truth.dims,
+                scan: self.image.dims,
+            }
+            .into());
+        }
+        let inside = truth.data.iter().filter(|&&v| v > 0.0).count();
+        if inside == 0 || inside == truth.data.len() {
+            return Err(TrackError::TruthEmpty.into());
+        }
+        let binary = truth.data.iter().map(|&v| f32::from(u8::from(v > 0.0)));
+        self.truth = Some(truth.with_data(binary.collect()));
+        Ok(self)
+    }
+}
+
+/// A scan after registration, segmentation and level sets.
+#[derive(Debug, Clone)]
+pub struct Segmented {
+    /// The image (registered to the first scan when asked).
+    pub image: Volume,
+    /// The ventricle mask.
+    pub ventricles: Volume,
+    /// The outer (brain or box) mask.
+    pub outer: Volume,
+    /// Level set of the ventricles (`< 0` inside).
+    pub phi: Volume,
+    /// Level set of the outer boundary.
+    pub psi: Volume,
+    /// Level set of the meshed domain: its zero set is every boundary and interface.
+    pub domain: Volume,
+    /// The ventricle threshold used.
+    pub threshold: f64,
+    /// The constant-speed evolution from the previous time: iterations, symmetric difference
+    /// at the start and at the best iteration (voxels).
+    pub evolution: Option<(usize, usize, usize)>,
+    /// What the registration did.
+    pub registration: Option<String>,
+}
+
+/// Registers, segments and computes the level sets of every scan in order.
+pub fn segment_all<const D: usize>(
+    scans: &[Scan<D>],
+    config: &TrackConfig,
+    sink: &mut dyn Sink<D>,
+) -> Result<Vec<Segmented>> {
+    let mut out: Vec<Segmented> = Vec::with_capacity(scans.len());
+    for (t, scan) in scans.iter().enumerate() {
+        let image = register(scans, t, config, sink)?;
+        let s =
+            segment_one(scan, image, t, &out, config, sink).map_err(|e| e.in_file(&scan.name))?;
+        out.push(s);
+    }
+    Ok(out)
+}
+
+/// Scan `t`'s image, rigidly registered to the first scan when the configuration asks.
+fn register<const D: usize>(
+    scans: &[Scan<D>],
+    t: usize,
+    config: &TrackConfig,
+    sink: &mut dyn Sink<D>,
+) -> Result<(Volume, Option<String>)> {
+    let img = &scans[t].image;
+    if !config.registration || t == 0 {
+        return Ok((img.clone(), None));
+    }
+    sink.stage(&format!("registering {}", scans[t].name));
+    let fixed = &scans[0].image;
+    let r = image::register(fixed, img, &image::RegisterParams::default())
+        .map_err(|e| e.in_file(&scans[t].name))?;
+    let note = format!(
+        "rotation {:.3} deg, mean squared difference {:.4} -> {:.4}",
+        r.transform.angle_deg(),
+        r.mse_before,
+        r.mse_after
+    );
+    sink.note(&format!("time {t}: registered to the first scan: {note}"));
+    Ok((image::resample(img, fixed, &r.transform, 0.0), Some(note)))
+}
+
+/// Segmentation, outer mask and level sets of one scan.
+fn segment_one<const D: usize>(
+    scan: &Scan<D>,
+    (img, registration): (Volume, Option<String>),
+    t: usize,
+    before: &[Segmented],
+    config: &TrackConfig,
+    sink: &mut dyn Sink<D>,
+) -> Result<Segmented> {
+    sink.stage(&format!("segmenting {}", scan.name));
+    let (ventricles, threshold) = image::segment_ventricles(&img, &scan.segmentation)?;
+    let outer = outer_mask(scan, &img, before.first(), config)?;
+    let seg_phi = levelset::signed_distance(&ventricles).ok_or(TrackError::EmptySegmentation)?;
+    let psi = levelset::signed_distance(&outer).ok_or(TrackError::EmptyOuter)?;
+    let (phi, evolution) = match (config.boundary.method, before.last()) {
+        (BoundaryMethod::LevelSet, Some(prev)) => evolve(scan, t, prev, &seg_phi, config, sink)?,
+        _ => (seg_phi, None),
+    };
+    let domain = psi.with_data(
+        psi.data
+            .iter()
+            .zip(&phi.data)
+            .map(|(&a, &b)| a.max(-b))
+            .collect(),
+    );
+    sink.note(&format!(
+        "time {t} ({}, t = {}): threshold {threshold:.2}, ventricles {:.1} (segmented), \
+         outer {:.1}",
+        scan.name,
+        scan.time,
+        image::mask_measure(&ventricles),
+        image::mask_measure(&outer)
+    ));
+    Ok(Segmented {
+        image: img,
+        ventricles,
+        outer,
+        phi,
+        psi,
+        domain,
+        threshold,
+        evolution,
+        registration,
+    })
+}
+
+/// The outer mask: the brain mask of this scan (or of the first when the brain is not
+/// tracked), or a box inset from the image border.
+fn outer_mask<const D: usize>(
+    scan: &Scan<D>,
+    img: &Volume,
+    first: Option<&Segmented>,
+    config: &TrackConfig,
+) -> Result<Volume> {
+    let b = &config.boundary;
+    match (b.outer, first) {
+        (Outer::Brain, Some(first)) if !b.track_brain => Ok(first.outer.clone()),
+        (Outer::Brain, _) => {
+            let bt = match scan.brain_threshold {
+                Some(t) => t,
+                None => image::otsu(img)?,
+            };
+            image::brain_mask(img, bt, Side::Above, Some(1))
+        }
+        (Outer::Box, _) => box_mask(img, b.box_margin),
+    }
+}
+
+/// The constant-speed evolution from the previous time's level set toward this scan's
+/// segmentation (Simulation 3).
+fn evolve<const D: usize>(
+    scan: &Scan<D>,
+    t: usize,
+    prev: &Segmented,
+    target: &Volume,
+    config: &TrackConfig,
+    sink: &mut dyn Sink<D>,
+) -> Result<(Volume, Option<(usize, usize, usize)>)> {
+    sink.stage(&format!("constant-speed evolution to {}", scan.name));
+    let ev = EvolveParams {
+        patience: config.boundary.patience,
+        ..EvolveParams::default()
+    };
+    let r = levelset::evolve_to_target(&prev.phi, target, &ev)?;
+    let first = r.history.first().copied().unwrap_or(0);
+    let best = r.history.get(r.iterations).copied().unwrap_or(first);
+    sink.note(&format!(
+        "time {t}: constant-speed evolution from time {}: {} iterations, symmetric \
+         difference {first} -> {best} voxels",
+        t - 1,
+        r.iterations
+    ));
+    Ok((r.phi, Some((r.iterations, first, best))))
+}
+
+/// A box mask inset `margin` voxels from the border of `like`.
+fn box_mask(like: &Volume, margin: usize) -> Result<Volume> {
+    let [nx, ny, nz] = like.dims;
+    let mz = if nz > 1 { margin } else { 0 };
+    if nx <= 2 * margin + 2 || ny <= 2 * margin + 2 || (nz > 1 && nz <= 2 * margin + 2) {
+        return Err(Error::from(TrackError::BoxMarginTooLarge {
+            margin,
+            dims: like.dims,
+        }));
+    }
+    let mut m = like.with_data(vec![0.0; like.len()]);
+    for k in mz..nz - mz {
+        for j in margin..ny - margin {
+            for i in margin..nx - margin {
+                m.set(i, j, k, 1.0);
+            }
+        }
+    }
+    Ok(m)
+}
+
+/// Area or volume inside the zero level set (voxel count times voxel measure).
+pub fn level_set_measure(phi: &Volume) -> f64 {
+    phi.data.iter().filter(|&&v| v < 0.0).count() as f64 * phi.voxel_measure()
+}

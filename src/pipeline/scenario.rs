@@ -1,0 +1,233 @@
+//! Scenarios: a TOML file that describes one patient's scans over time and how to process
+//! them. Its sections are the library's option types ([`TrackConfig`]'s fields), so the file,
+//! the library and the command line share their defaults.
+
+use super::{BoundaryConfig, MeshConfig, TrackConfig, TrackError};
+use crate::quality::ImproveOptions;
+use crate::warp::WarpOptions;
+use crate::{Error, Result};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// A scenario file. Paths inside are relative to the file's folder.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Short name, used in the report.
+    pub name: String,
+    /// What the scenario shows.
+    #[serde(default)]
+    pub description: String,
+    /// Output folder (relative to the scenario file).
+    pub output: PathBuf,
+    /// The scans, in time order; at least two.
+    pub scans: Vec<ScanEntry>,
+    /// Rigid registration of every later scan to the first.
+    #[serde(default)]
+    pub registration: bool,
+    /// How boundaries are found and sampled.
+    #[serde(default)]
+    pub boundary: BoundaryConfig,
+    /// Initial mesh controls.
+    #[serde(default)]
+    pub mesh: MeshConfig,
+    /// FEMWARP and the step control.
+    #[serde(default)]
+    pub warp: WarpOptions,
+    /// Mesh quality improvement after each step.
+    #[serde(default)]
+    pub improve: ImproveOptions,
+}
+
+/// One scan: an image, stack, NIfTI volume or DICOM folder at a time after treatment.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScanEntry {
+    /// The image file or folder.
+    pub file: PathBuf,
+    /// Time of the scan (days or months after treatment; any unit, used as the series time).
+    pub time: f64,
+    /// Mean filter size k (k x k or k x k x k); none when absent.
+    #[serde(default)]
+    pub filter: Option<usize>,
+    /// Threshold for the ventricles; Otsu's when absent.
+    #[serde(default)]
+    pub threshold: Option<f64>,
+    /// The ventricles are brighter than the threshold (default: darker, as CSF on CT and T1).
+    #[serde(default)]
+    pub above: bool,
+    /// Seed voxels (column, row[, slice]) inside the ventricles; when empty, the largest
+    /// components that do not touch the image border are kept.
+    #[serde(default)]
+    pub seeds: Vec<Vec<usize>>,
+    /// Without seeds: how many of the largest components off the border are ventricles.
+    #[serde(default = "one")]
+    pub keep: usize,
+    /// Threshold of the brain mask (tissue above it); Otsu's when absent.
+    #[serde(default)]
+    pub brain_threshold: Option<f64>,
+    /// Voxel spacing for formats that carry none.
+    #[serde(default)]
+    pub spacing: Option<Vec<f64>>,
+    /// The true ventricle mask, when known (phantoms): the report measures the tracked boundary
+    /// against it.
+    #[serde(default)]
+    pub truth: Option<PathBuf>,
+}
+
+fn one() -> usize {
+    1
+}
+
+impl Scenario {
+    /// Parses a scenario; unknown fields and bad values are errors that name the line.
+    pub fn parse(text: &str, path: &Path) -> Result<Self> {
+        let s: Scenario = toml::from_str(text).map_err(|e| Error::bad_file(path, e.to_string()))?;
+        s.check().map_err(|e| Error::from(e).in_file(path))?;
+        Ok(s)
+    }
+
+    /// Reads a scenario file and makes its paths absolute (relative to the file's folder).
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let mut s = Self::parse(&text, path)?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        s.output = base.join(&s.output);
+        for scan in &mut s.scans {
+            scan.file = base.join(&scan.file);
+            if let Some(t) = &scan.truth {
+                scan.truth = Some(base.join(t));
+            }
+        }
+        Ok(s)
+    }
+
+    /// The settings of the run, as the library takes them.
+    pub fn config(&self) -> TrackConfig {
+        TrackConfig {
+            registration: self.registration,
+            boundary: self.boundary.clone(),
+            mesh: self.mesh.clone(),
+            warp: self.warp,
+            improve: self.improve,
+        }
+    }
+
+    fn check(&self) -> std::result::Result<(), TrackError> {
+        if self.scans.len() < 2 {
+            return Err(TrackError::TooFewScans {
+                found: self.scans.len(),
+            });
+        }
+        for w in self.scans.windows(2) {
+            if w[1].time.is_nan() || w[1].time <= w[0].time {
+                return Err(TrackError::TimesNotIncreasing {
+                    before: w[0].time,
+                    after: w[1].time,
+                });
+            }
+        }
+        let zero = |s: &ScanEntry, field| TrackError::ZeroCount {
+            scan: s.file.display().to_string(),
+            field,
+        };
+        if let Some(s) = self.scans.iter().find(|s| s.filter == Some(0)) {
+            return Err(zero(s, "filter size"));
+        }
+        if let Some(s) = self.scans.iter().find(|s| s.keep == 0) {
+            return Err(zero(s, "keep"));
+        }
+        self.check_ranges()
+    }
+
+    fn check_ranges(&self) -> std::result::Result<(), TrackError> {
+        let out = |field, rule, found| TrackError::OutOfRange { field, rule, found };
+        let (b, m) = (&self.boundary, &self.mesh);
+        let checks = [
+            (
+                m.size.is_some_and(|h| !(h.is_finite() && h > 0.0)),
+                out("mesh.size", "positive", m.size),
+            ),
+            (
+                m.grade.is_some_and(|g| !(g.is_finite() && g >= 0.0)),
+                out("mesh.grade", "at least 0", m.grade),
+            ),
+            (
+                b.max_spacing_ratio.is_nan() || b.max_spacing_ratio < 1.0,
+                out("boundary.max_spacing_ratio", "at least 1", None),
+            ),
+            (
+                b.tolerance.is_nan() || b.tolerance <= 0.0,
+                out("boundary.tolerance", "positive", None),
+            ),
+            (self.warp.steps == 0, out("warp.steps", "at least 1", None)),
+            (b.vertices < 3, out("boundary.vertices", "at least 3", None)),
+            (
+                !(m.min_angle > 0.0 && m.min_angle <= 34.0),
+                out("mesh.min_angle", "in (0, 34] degrees", Some(m.min_angle)),
+            ),
+            (
+                self.improve.tol.is_nan() || self.improve.tol <= 0.0,
+                out("improve.tol", "positive", None),
+            ),
+        ];
+        match checks.into_iter().find(|c| c.0) {
+            Some((_, e)) => Err(e),
+            None => Ok(()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"
+name = "test"
+output = "out"
+
+[[scans]]
+file = "t0.png"
+time = 0
+
+[[scans]]
+file = "t1.png"
+time = 3
+filter = 4
+threshold = 20
+"#;
+
+    #[test]
+    fn minimal_scenario_gets_defaults() {
+        let s = Scenario::parse(MINIMAL, Path::new("s.toml")).unwrap();
+        assert_eq!(s.scans.len(), 2);
+        assert_eq!(s.scans[1].filter, Some(4));
+        assert_eq!(s.boundary.vertices, 225);
+        assert_eq!(s.boundary.method, super::super::BoundaryMethod::LevelSet);
+        assert_eq!(s.warp.schedule, crate::warp::Schedule::Auto);
+        assert_eq!(s.improve.method, crate::quality::Method::All);
+    }
+
+    #[test]
+    fn unknown_field_names_its_line() {
+        let text = MINIMAL.replace("filter = 4", "filtre = 4");
+        let e = Scenario::parse(&text, Path::new("s.toml")).unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.contains("s.toml") && msg.contains("line 12") && msg.contains("filtre"),
+            "{msg}"
+        );
+        assert_eq!(e.exit_code(), 2);
+    }
+
+    #[test]
+    fn bad_values_are_rejected() {
+        let text = MINIMAL.replace("time = 3", "time = 0");
+        assert!(Scenario::parse(&text, Path::new("s.toml"))
+            .unwrap_err()
+            .to_string()
+            .contains("must increase"));
+        let text = format!("{MINIMAL}\n[mesh]\nmin_angle = 50\n");
+        assert!(Scenario::parse(&text, Path::new("s.toml")).is_err());
+    }
+}

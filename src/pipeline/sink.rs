@@ -1,0 +1,111 @@
+//! Where a tracking run's results go as they are made. [`track`](super::track) calls a
+//! [`Sink`] for every decision, stage, prepared scan, accepted step and reached time; the
+//! output folder ([`OutputFolder`](super::OutputFolder)) is one sink, [`MemorySink`] (for
+//! tests and notebooks) another. Every method but [`Sink::note`] has a default that does
+//! nothing.
+
+use super::{Scan, Segmented};
+use crate::geometry::{Mesh, Point, Surface};
+use crate::io::record::Record;
+use crate::Result;
+
+/// The first time: the initial mesh and its boundary.
+pub struct Start<'a, const D: usize> {
+    /// The first scan's time.
+    pub time: f64,
+    /// The initial mesh.
+    pub mesh: &'a Mesh<D>,
+    /// Its tracked boundary.
+    pub boundary: &'a Surface<D>,
+}
+
+/// One accepted FEMWARP step.
+pub struct Step<'a, const D: usize> {
+    /// Step number over the run (1, 2, ...).
+    pub number: usize,
+    /// The step's time, interpolated between the scans.
+    pub time: f64,
+    /// The mesh straight out of FEMWARP.
+    pub deformed: &'a Mesh<D>,
+    /// The mesh after the improvement.
+    pub improved: &'a Mesh<D>,
+    /// The initial mesh's points (displacements are measured from them).
+    pub initial_points: &'a [Point<D>],
+}
+
+/// A later scan time reached.
+pub struct Reached<'a, const D: usize> {
+    /// Index of the time (1, 2, ...).
+    pub index: usize,
+    /// The scan's time.
+    pub time: f64,
+    /// The mesh at this time, improved.
+    pub mesh: &'a Mesh<D>,
+    /// The initial mesh's points.
+    pub initial_points: &'a [Point<D>],
+    /// The tracked boundary at this time.
+    pub boundary: &'a Surface<D>,
+    /// The tracked boundary at the previous time (same points, same order).
+    pub previous: &'a Surface<D>,
+    /// How far each boundary point moved since the previous time (world units).
+    pub movement: &'a [f64],
+}
+
+/// Receives a tracking run's results as they are made; an error stops the run.
+pub trait Sink<const D: usize> {
+    /// A decision or a result, for the log.
+    fn note(&mut self, line: &str);
+    /// The stage now running, for a progress display.
+    fn stage(&mut self, _what: &str) {}
+    /// Every scan after segmentation and level sets.
+    fn scans(&mut self, _scans: &[Scan<D>], _segmented: &[Segmented]) -> Result<()> {
+        Ok(())
+    }
+    /// The initial mesh of the first time.
+    fn initial(&mut self, _start: &Start<'_, D>) -> Result<()> {
+        Ok(())
+    }
+    /// An accepted step.
+    fn step(&mut self, _step: &Step<'_, D>) -> Result<()> {
+        Ok(())
+    }
+    /// A later time reached.
+    fn time(&mut self, _reached: &Reached<'_, D>) -> Result<()> {
+        Ok(())
+    }
+    /// The record so far, after every time.
+    fn record(&mut self, _record: &Record) -> Result<()> {
+        Ok(())
+    }
+    /// The end of the run, with the whole record (its `failure` says why a run stopped early).
+    fn finish(&mut self, _record: &Record) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// A sink that keeps the log lines and every improved step's mesh in memory.
+#[derive(Debug, Clone, Default)]
+pub struct MemorySink<const D: usize> {
+    /// The log lines, in order.
+    pub notes: Vec<String>,
+    /// Every accepted step: its time and the improved mesh.
+    pub steps: Vec<(f64, Mesh<D>)>,
+    /// The record at the end.
+    pub record: Option<Record>,
+}
+
+impl<const D: usize> Sink<D> for MemorySink<D> {
+    fn note(&mut self, line: &str) {
+        self.notes.push(line.to_string());
+    }
+
+    fn step(&mut self, step: &Step<'_, D>) -> Result<()> {
+        self.steps.push((step.time, step.improved.clone()));
+        Ok(())
+    }
+
+    fn finish(&mut self, record: &Record) -> Result<()> {
+        self.record = Some(record.clone());
+        Ok(())
+    }
+}
