@@ -1,0 +1,140 @@
+//! `pipeline::track` as a library call: a phantom built in memory (no file read or written),
+//! tracked in 2D and in 3D through one code path, with the results taken from the returned
+//! [`Tracking`] and a [`MemorySink`].
+
+use ventrack::geometry::{Dim, Dimension, Mesh};
+use ventrack::image::{phantom, PhantomParams, Volume};
+use ventrack::levelset::Contour;
+use ventrack::pipeline::{track, MemorySink, Mesher, Scan, TrackConfig, Tracking};
+use ventrack::quality::QualityStats;
+use ventrack::warp::Partition;
+
+/// A head of `n` voxels a side (depth 1 in 2D): brain tissue (100) in an ellipse/ellipsoid,
+/// two ventricles (20) left and right of the centre, background 0. Returns image, ventricle
+/// and brain masks.
+fn head(n: usize, depth: usize, spacing: f64) -> (Volume, Volume, Volume) {
+    let dims = [n, n, depth];
+    let mut image = Volume::filled(dims, 0.0);
+    image.spacing = [spacing; 3];
+    let (mut vent, mut brain) = (image.clone(), image.clone());
+    let c = (n as f64 - 1.0) / 2.0;
+    let cz = (depth as f64 - 1.0) / 2.0;
+    for k in 0..depth {
+        for j in 0..n {
+            for i in 0..n {
+                let (x, y) = ((i as f64 - c) / c, (j as f64 - c) / c);
+                let z = if depth > 1 { (k as f64 - cz) / cz } else { 0.0 };
+                let inside_brain = x * x / 0.8 + y * y / 0.6 + z * z / 0.6 < 1.0;
+                let lobe = |x0: f64| (x - x0).powi(2) / 0.02 + y * y / 0.08 + z * z / 0.05 < 1.0;
+                let v = lobe(-0.35) || lobe(0.35);
+                let idx = image.index(i, j, k);
+                if inside_brain {
+                    brain.data[idx] = 1.0;
+                    image.data[idx] = if v { 20.0 } else { 100.0 };
+                    vent.data[idx] = f32::from(u8::from(v));
+                }
+            }
+        }
+    }
+    (image, vent, brain)
+}
+
+/// The phantom series of `head` as scans with their truths.
+fn scans<const D: usize>(n: usize, depth: usize, spacing: f64) -> Vec<Scan<D>> {
+    let (image, vent, brain) = head(n, depth, spacing);
+    let p = PhantomParams {
+        times: 3,
+        enlarge: 1.5 * spacing,
+        brain_growth: spacing,
+        ..PhantomParams::default()
+    };
+    let series = phantom(&image, &vent, &brain, &p).unwrap();
+    series
+        .into_iter()
+        .enumerate()
+        .map(|(t, s)| {
+            let mut scan = Scan::<D>::new(format!("phantom t{t}"), t as f64, s.image).unwrap();
+            scan.segmentation.threshold = Some(60.0);
+            scan.segmentation.keep = 2;
+            scan.brain_threshold = Some(50.0);
+            scan.with_truth(s.ventricles).unwrap()
+        })
+        .collect()
+}
+
+/// Every step valid, one mesh and boundary per time with the same points, prescribed vertices
+/// on the tracked boundary, and the tracked ventricles near the truth.
+fn check<const D: usize>(tracking: &Tracking<D>, sink: &MemorySink<D>, times: usize)
+where
+    Dim<D>: Dimension<D>,
+{
+    assert_eq!(tracking.meshes.len(), times);
+    assert_eq!(tracking.boundaries.len(), times);
+    assert_eq!(tracking.record.times.len(), times);
+    assert!(tracking.record.failure.is_none());
+    assert_eq!(sink.steps.len(), tracking.record.steps.len());
+    assert!(!sink.steps.is_empty());
+    let valid = |m: &Mesh<D>| QualityStats::of(m).inverted == 0;
+    assert!(sink.steps.iter().all(|(_, m)| valid(m)), "a step inverted a cell");
+    let n = tracking.boundaries[0].points.len();
+    assert!(tracking.boundaries.iter().all(|b| b.points.len() == n));
+    let times_of_steps: Vec<f64> = sink.steps.iter().map(|s| s.0).collect();
+    assert!(times_of_steps.windows(2).all(|w| w[0] < w[1]), "{times_of_steps:?}");
+    // The last mesh's prescribed vertices are where the correspondence put the boundary.
+    let last = tracking.meshes.last().unwrap();
+    let part = Partition::of_mesh(last);
+    let boundary = tracking.boundaries.last().unwrap();
+    for &p in &part.prescribed {
+        let x = last.points[p as usize];
+        let d = boundary
+            .points
+            .iter()
+            .map(|b| (b - x).norm())
+            .fold(f64::INFINITY, f64::min);
+        assert!(d < 1e-9, "prescribed vertex {p} is {d} from the tracked boundary");
+    }
+    for r in &tracking.record.times {
+        let t = r.truth.expect("every time has a truth");
+        assert!(t.mean_px < 0.5 && t.hausdorff_px < 2.0, "time {}: {t:?}", r.index);
+    }
+    assert!(sink.notes.iter().any(|l| l.contains("reached")));
+}
+
+fn run<const D: usize>(scans: &[Scan<D>], config: &TrackConfig) -> (Tracking<D>, MemorySink<D>)
+where
+    Dim<D>: Dimension<D> + Contour<D> + Mesher<D>,
+{
+    let mut sink = MemorySink::default();
+    let tracking = track(scans, config, &mut sink).unwrap();
+    (tracking, sink)
+}
+
+#[test]
+fn track_a_2d_phantom_in_memory() {
+    let scans = scans::<2>(96, 1, 1.0);
+    let (tracking, sink) = run(&scans, &TrackConfig::default());
+    check(&tracking, &sink, 3);
+}
+
+#[test]
+fn track_a_3d_phantom_in_memory() {
+    let scans = scans::<3>(40, 40, 2.0);
+    let (tracking, sink) = run(&scans, &TrackConfig::default());
+    check(&tracking, &sink, 3);
+}
+
+#[test]
+fn a_scan_of_the_wrong_dimension_or_size_is_refused() {
+    let (image, _, _) = head(32, 1, 1.0);
+    let e = Scan::<3>::new("flat", 0.0, image.clone()).unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    assert!(e.to_string().contains("2D scan in a 3D run"), "{e}");
+    let (small, _, _) = head(24, 1, 1.0);
+    let scans = vec![
+        Scan::<2>::new("a", 0.0, image).unwrap(),
+        Scan::<2>::new("b", 1.0, small).unwrap(),
+    ];
+    let e = track(&scans, &TrackConfig::default(), &mut MemorySink::default()).unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    assert!(e.to_string().starts_with("b: size"), "{e}");
+}
