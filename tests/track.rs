@@ -75,11 +75,17 @@ where
     assert_eq!(sink.steps.len(), tracking.record.steps.len());
     assert!(!sink.steps.is_empty());
     let valid = |m: &Mesh<D>| QualityStats::of(m).inverted == 0;
-    assert!(sink.steps.iter().all(|(_, m)| valid(m)), "a step inverted a cell");
+    assert!(
+        sink.steps.iter().all(|(_, m)| valid(m)),
+        "a step inverted a cell"
+    );
     let n = tracking.boundaries[0].points.len();
     assert!(tracking.boundaries.iter().all(|b| b.points.len() == n));
     let times_of_steps: Vec<f64> = sink.steps.iter().map(|s| s.0).collect();
-    assert!(times_of_steps.windows(2).all(|w| w[0] < w[1]), "{times_of_steps:?}");
+    assert!(
+        times_of_steps.windows(2).all(|w| w[0] < w[1]),
+        "{times_of_steps:?}"
+    );
     // The last mesh's prescribed vertices are where the correspondence put the boundary.
     let last = tracking.meshes.last().unwrap();
     let part = Partition::of_mesh(last);
@@ -91,11 +97,18 @@ where
             .iter()
             .map(|b| (b - x).norm())
             .fold(f64::INFINITY, f64::min);
-        assert!(d < 1e-9, "prescribed vertex {p} is {d} from the tracked boundary");
+        assert!(
+            d < 1e-9,
+            "prescribed vertex {p} is {d} from the tracked boundary"
+        );
     }
     for r in &tracking.record.times {
         let t = r.truth.expect("every time has a truth");
-        assert!(t.mean_px < 0.5 && t.hausdorff_px < 2.0, "time {}: {t:?}", r.index);
+        assert!(
+            t.mean_px < 0.5 && t.hausdorff_px < 2.0,
+            "time {}: {t:?}",
+            r.index
+        );
     }
     assert!(sink.notes.iter().any(|l| l.contains("reached")));
 }
