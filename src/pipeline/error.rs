@@ -12,6 +12,12 @@ pub enum TrackError {
         /// Scans found.
         found: usize,
     },
+    /// A scenario whose output names no folder (it would write into the scenario's own).
+    #[error("output must name a folder (it is empty)")]
+    EmptyOutput,
+    /// A scenario file that is not text.
+    #[error("not a scenario: expected a TOML text file (.toml), found bytes that are not UTF-8")]
+    NotText,
     /// Scan times that do not increase.
     #[error("scan times must increase: {before} is followed by {after}")]
     TimesNotIncreasing {

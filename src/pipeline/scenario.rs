@@ -89,7 +89,10 @@ impl Scenario {
 
     /// Reads a scenario file and makes its paths absolute (relative to the file's folder).
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let text = String::from_utf8(bytes)
+            .map_err(|_| TrackError::NotText)
+            .map_err(|e| Error::from(e).in_file(path))?;
         let mut s = Self::parse(&text, path)?;
         let base = path.parent().unwrap_or(Path::new("."));
         s.output = base.join(&s.output);
@@ -114,6 +117,9 @@ impl Scenario {
     }
 
     fn check(&self) -> std::result::Result<(), TrackError> {
+        if self.output.as_os_str().is_empty() {
+            return Err(TrackError::EmptyOutput);
+        }
         if self.scans.len() < 2 {
             return Err(TrackError::TooFewScans {
                 found: self.scans.len(),
@@ -218,6 +224,23 @@ threshold = 20
             "{msg}"
         );
         assert_eq!(e.exit_code(), 2);
+    }
+
+    #[test]
+    fn an_empty_output_or_a_binary_file_is_refused() {
+        let text = MINIMAL.replace("output = \"out\"", "output = \"\"");
+        let e = Scenario::parse(&text, Path::new("s.toml")).unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+        assert!(e.to_string().contains("output"), "{e}");
+        let dir = tempfile::tempdir().unwrap();
+        let png = dir.path().join("image.png");
+        std::fs::write(&png, [0x89u8, b'P', b'N', b'G', 0xff, 0xfe]).unwrap();
+        let e = Scenario::load(&png).unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+        assert!(
+            e.to_string().contains("image.png") && e.to_string().contains(".toml"),
+            "{e}"
+        );
     }
 
     #[test]
