@@ -17,9 +17,10 @@ use nalgebra::{Matrix3, Rotation3, Vector3};
 
 type PeerRows = Vec<(String, Vec<f64>)>;
 use ventrack::image::{
-    components, mean_filter, median_filter, read_volume, register, resample, threshold,
-    write_nifti, Connectivity, ReadOptions, RegisterParams, Side, Transform, Volume,
+    components, mean_filter, median_filter, register, resample, threshold, Connectivity,
+    RegisterParams, Side, Transform, Volume,
 };
+use ventrack::io::{read_volume, write_nifti, VolumeReadOptions as ReadOptions};
 
 /// `image` moved by `t`: moving(t(x)) = image(x), i.e. moving = image resampled through t^-1.
 fn moved(image: &Volume, t: &Transform) -> Volume {

@@ -10,9 +10,8 @@ use std::path::Path;
 use std::time::Instant;
 use ventrack::geometry::Point;
 use ventrack::image::Volume;
-use ventrack::image::{
-    read_volume, segment_ventricles, write_mask, Connectivity, ReadOptions, SegmentParams, Side,
-};
+use ventrack::image::{segment_ventricles, Connectivity, SegmentParams, Side};
+use ventrack::io::{read_volume, write_mask, VolumeReadOptions as ReadOptions};
 use ventrack::meshing::{
     count_all_prescribed, ellipsoid, sphere, split_prescribed_cells, stuff, volume_level_set,
     Difference, GridLevelSet, LevelSet, StuffingOptions,

@@ -4,7 +4,8 @@
 
 use std::path::Path;
 
-use ventrack::image::{write_mask, Volume};
+use ventrack::image::Volume;
+use ventrack::io::write_mask;
 
 mod common;
 use common::{s, ventrack};

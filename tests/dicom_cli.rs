@@ -8,7 +8,7 @@ use dicom_core::{dicom_value, Tag, VR};
 use dicom_object::mem::InMemElement;
 use dicom_object::meta::FileMetaTableBuilder;
 use dicom_object::InMemDicomObject;
-use ventrack::image::{read_volume, ReadOptions};
+use ventrack::io::{read_volume, VolumeReadOptions as ReadOptions};
 
 mod common;
 use common::ventrack;

@@ -3,7 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
-use ventrack::image::{read_volume, write_png, ReadOptions, Volume};
+use ventrack::image::Volume;
+use ventrack::io::{read_volume, write_png, VolumeReadOptions as ReadOptions};
 
 mod common;
 use common::{s, ventrack};

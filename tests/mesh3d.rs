@@ -4,7 +4,8 @@
 use std::path::{Path, PathBuf};
 
 use ventrack::geometry::simplex_angles;
-use ventrack::image::{write_mask, Volume};
+use ventrack::image::Volume;
+use ventrack::io::write_mask;
 use ventrack::meshing::{CSF, TISSUE};
 
 mod common;

@@ -12,7 +12,8 @@ use std::path::{Path, PathBuf};
 use super::segment::parse_spacing;
 use crate::boundary::{self, CarryParams};
 use crate::geometry::{Dim, Dimension, Point, Surface};
-use crate::image::{self, Connectivity, ReadOptions, SegmentParams, Side, Volume};
+use crate::image::{self, Connectivity, SegmentParams, Side, Volume};
+use crate::io::VolumeReadOptions as ReadOptions;
 use crate::levelset::{self, ChanVeseParams, ChanVeseResult, Contour, EvolveParams, InitLevelSet};
 use crate::{Error, Result};
 

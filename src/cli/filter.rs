@@ -2,7 +2,8 @@
 
 use std::path::PathBuf;
 
-use crate::image::{self, ReadOptions};
+use crate::image;
+use crate::io::VolumeReadOptions as ReadOptions;
 use crate::{Error, Result};
 
 /// Arguments of `ventrack filter`. The output format follows its name (`.png` for 2D,

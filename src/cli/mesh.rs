@@ -4,8 +4,8 @@
 //! by isosurface stuffing. The input decides which, so one command serves both.
 
 use crate::geometry::{simplex_angles, Dim, Dimension, Mesh, Surface};
-use crate::image::{self, ReadOptions, Volume};
-use crate::io::{AnySurface, Fields};
+use crate::image::{self, Volume};
+use crate::io::{AnySurface, Fields, VolumeReadOptions as ReadOptions};
 use crate::meshing::{
     self, triangulate, Difference, Domain, GridLevelSet, LevelSet, RegionMode, SmallAngleCause,
     StuffingOptions, TriangulateOptions, TriangulateReport,

@@ -4,7 +4,8 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use super::segment::{parse_seed, parse_spacing};
-use crate::image::{self, Noise, PhantomParams, ReadOptions, Side, VtiArray};
+use crate::image::{self, Noise, PhantomParams, Side};
+use crate::io::{VolumeReadOptions as ReadOptions, VtiArray};
 use crate::{Error, Result};
 
 /// Arguments of `ventrack phantom`.

@@ -2,7 +2,8 @@
 
 use std::path::PathBuf;
 
-use crate::image::{self, ReadOptions, RegisterParams, TransformKind};
+use crate::image::{self, RegisterParams, TransformKind};
+use crate::io::VolumeReadOptions as ReadOptions;
 use crate::{Error, Result};
 
 /// Arguments of `ventrack register`.

@@ -2,7 +2,8 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::image::{self, Connectivity, ReadOptions, SegmentParams, Side, Volume};
+use crate::image::{self, Connectivity, SegmentParams, Side, Volume};
+use crate::io::VolumeReadOptions as ReadOptions;
 use crate::{Error, Result};
 
 /// Arguments of `ventrack segment`.

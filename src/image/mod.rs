@@ -1,27 +1,21 @@
-//! Images and volumes (steps 1-4 of Algorithm 1): [`Volume`], readers and writers
-//! ([`read_volume`], [`write_volume`], [`write_mask`]), denoising ([`mean_filter`],
-//! [`median_filter`]) and segmentation ([`threshold`], [`otsu`], [`components`],
-//! [`segment_ventricles`], [`brain_mask`], [`mask_measure`]).
+//! Images and volumes (steps 1-4 of Algorithm 1): [`Volume`], denoising ([`mean_filter`],
+//! [`median_filter`]), segmentation ([`threshold`], [`otsu`], [`components`],
+//! [`segment_ventricles`], [`brain_mask`], [`mask_measure`]), registration ([`register`],
+//! [`resample`]), distance transforms and the [`phantom`] series. Reading and writing image
+//! files is [`crate::io`]'s ([`crate::io::read_volume`], [`crate::io::write_volume`], ...).
 
 mod error;
 pub use error::ImageError;
 
-mod dicom;
 mod distance;
 mod filter;
-mod io;
 mod phantom;
 mod register;
 mod segment;
 mod volume;
 
-pub use dicom::read_dicom_series;
 pub use distance::{distance_transform_edt, signed_distance};
 pub use filter::{mean_filter, median_filter};
-pub use io::{
-    natural_cmp, read_volume, write_mask, write_mask_png, write_nifti, write_png, write_volume,
-    write_vti, write_vti_arrays, ReadOptions, VtiArray,
-};
 pub use phantom::{phantom, Noise, PhantomParams, PhantomScan};
 pub use register::{
     downsample, register, resample, RegisterParams, Registration, Transform, TransformKind,
@@ -32,3 +26,11 @@ pub use segment::{
     Connectivity, SegmentParams, Side,
 };
 pub use volume::Volume;
+
+// Transition: the image file formats moved to `crate::io`. These old paths remain only for the
+// callers that still name them `image::...` in their code; drop them once those use `io::...`.
+#[doc(hidden)]
+pub use crate::io::{
+    read_volume, write_mask, write_mask_png, write_png, write_volume, write_vti, write_vti_arrays,
+    VolumeReadOptions as ReadOptions,
+};

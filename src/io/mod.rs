@@ -1,13 +1,18 @@
-//! File formats: VTU, VTP, PVD, legacy VTK, OBJ and point tables. Algorithms never see a file: they take and
-//! return `Mesh<D>` and plain arrays; this module turns files into those and back, naming the
-//! file in every error. Every writer goes through [`write_atomic`]: the file is written under a
-//! temporary name and renamed, so a failed write leaves nothing half written.
+//! File formats: VTU, VTP, PVD, legacy VTK, OBJ, point tables, and the image formats (PNG,
+//! TIFF, NIfTI, VTK image data, DICOM). Algorithms never see a file: they take and return
+//! `Mesh<D>`, [`Volume`](crate::image::Volume) and plain arrays; this module turns files into
+//! those and back, naming the file in every error. Every writer goes through [`write_atomic`]:
+//! the file is written under a temporary name and renamed, so a failed write leaves nothing
+//! half written.
 //!
 //! - meshes: [`read_mesh`] (`.vtu`, `.vtk`, `.vtk.gz`), [`write_vtu`] / [`write_vtu_with`]
 //!   (inline base64, optionally zlib), [`write_legacy_vtk`] (ASCII with a `fixed` scalar),
 //!   [`write_mesh`] by extension;
 //! - surfaces: [`read_surface`] (`.vtp`, `.obj`, legacy `.vtk` / `.vtk.gz`), [`write_vtp`],
 //!   [`write_obj`], [`write_surface`] by extension;
+//! - volumes: [`read_volume`] (`.png`, `.tif`, `.nii(.gz)`, `.vti`, DICOM, folders and globs
+//!   of slices), [`write_volume`] / [`write_mask`] by extension, [`write_png`],
+//!   [`write_nifti`], [`write_vti`] / [`write_vti_arrays`];
 //! - point tables: CSV targets and polylines;
 //! - series: [`write_pvd`], with the `TimeValue` of each step in [`Fields::time`].
 //!
@@ -17,26 +22,34 @@
 mod error;
 pub use error::FormatError;
 
+mod dicom;
 mod grid;
 mod legacy;
+mod nifti;
 mod obj;
+mod png_tiff;
 mod polyline_csv;
 mod pvd;
 mod targets;
+mod volume;
 mod vti;
 mod vtp;
 mod vtu;
 mod xml;
 
+pub use dicom::read_dicom_series;
 pub use legacy::{
     read_legacy_vtk, read_legacy_vtk_any, read_legacy_vtk_surface, write_legacy_vtk,
     write_legacy_vtk_surface, LegacyData,
 };
+pub use nifti::write_nifti;
 pub use obj::{read_obj, write_obj};
+pub use png_tiff::{write_mask_png, write_png};
 pub use polyline_csv::{parse_polyline_csv, polyline_csv, read_polyline_csv, write_polyline_csv};
 pub use pvd::write_pvd;
 pub use targets::{read_point_table, PointTable};
-pub use vti::read_vti;
+pub use volume::{natural_cmp, read_volume, write_mask, write_volume, VolumeReadOptions};
+pub use vti::{read_vti, write_vti, write_vti_arrays, VtiArray};
 pub use vtp::{read_vtp, write_vtp};
 pub use vtu::{read_vtu, write_vtu, write_vtu_with, VtuOptions};
 
@@ -63,7 +76,7 @@ pub enum AnySurface {
     D3(Surface<3>),
 }
 
-/// Options for reading meshes.
+/// Options for reading meshes (volumes take [`VolumeReadOptions`]).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct ReadOptions {
     /// Flip negatively oriented cells of a mesh with mixed orientation instead of failing.
@@ -117,10 +130,7 @@ pub fn read_mesh(path: &Path, opts: &ReadOptions) -> Result<AnyMesh> {
     } else if name.ends_with(".vtk") || name.ends_with(".vtk.gz") {
         read_legacy_vtk(path, opts)
     } else {
-        Err(Error::bad_file(
-            path,
-            "unknown mesh format (expected .vtu, .vtk or .vtk.gz)",
-        ))
+        Err(FormatError::UnknownMeshFormat.in_file(path))
     }
 }
 
@@ -135,10 +145,7 @@ pub fn read_surface(path: &Path) -> Result<AnySurface> {
     } else if name.ends_with(".vtk") || name.ends_with(".vtk.gz") {
         read_legacy_vtk_surface(path)
     } else {
-        Err(Error::bad_file(
-            path,
-            "unknown surface format (expected .vtp, .obj, .vtk or .vtk.gz)",
-        ))
+        Err(FormatError::UnknownSurfaceFormat.in_file(path))
     }
 }
 
@@ -159,10 +166,7 @@ where
     } else if name.ends_with(".vtk") {
         write_legacy_vtk(path, mesh, fields)
     } else {
-        Err(Error::BadInput(format!(
-            "{}: unknown mesh output format (expected .vtu or .vtk)",
-            path.display()
-        )))
+        Err(FormatError::UnknownMeshOutput.in_file(path))
     }
 }
 
@@ -184,10 +188,7 @@ where
     } else if name.ends_with(".vtk") {
         write_legacy_vtk_surface(path, surface, fields)
     } else {
-        Err(Error::BadInput(format!(
-            "{}: unknown surface output format (expected .vtp, .obj or .vtk)",
-            path.display()
-        )))
+        Err(FormatError::UnknownSurfaceOutput.in_file(path))
     }
 }
 
@@ -208,7 +209,7 @@ where
     boxed
         .downcast::<Mesh<D>>()
         .map(|m| *m)
-        .map_err(|_| Error::bad_file(path, format!("expected a {D}D mesh, found a {found}D one")))
+        .map_err(|_| FormatError::MeshDimension { expected: D, found }.in_file(path))
 }
 
 /// Sets `boundary_id` from a per-point `fixed` flag read from a file: fixed vertices keep their

@@ -27,7 +27,8 @@ use std::path::{Path, PathBuf};
 use dicom_object::{open_file, InMemDicomObject, Tag};
 use nalgebra::{Matrix3, Vector3};
 
-use super::Volume;
+use super::FormatError;
+use crate::image::Volume;
 use crate::{Error, Result};
 
 const SAMPLES_PER_PIXEL: Tag = Tag(0x0028, 0x0002);
@@ -74,16 +75,30 @@ struct Slice {
     data: Vec<f32>,
 }
 
+/// A required element, or the error naming it.
+fn element<'a>(
+    obj: &'a InMemDicomObject,
+    tag: Tag,
+    path: &Path,
+    what: &str,
+) -> Result<&'a dicom_object::mem::InMemElement> {
+    obj.element(tag).map_err(|_| {
+        FormatError::MissingElement {
+            name: what.to_string(),
+            tag: tag.to_string(),
+        }
+        .in_file(path)
+    })
+}
+
 fn floats(obj: &InMemDicomObject, tag: Tag, path: &Path, what: &str) -> Result<Vec<f64>> {
-    obj.element(tag)
-        .map_err(|_| Error::bad_file(path, format!("no {what} {tag}")))?
+    element(obj, tag, path, what)?
         .to_multi_float64()
         .map_err(|e| Error::bad_file(path, format!("bad {what}: {e}")))
 }
 
 fn int(obj: &InMemDicomObject, tag: Tag, path: &Path, what: &str) -> Result<i64> {
-    obj.element(tag)
-        .map_err(|_| Error::bad_file(path, format!("no {what} {tag}")))?
+    element(obj, tag, path, what)?
         .to_int::<i64>()
         .map_err(|e| Error::bad_file(path, format!("bad {what}: {e}")))
 }
@@ -112,72 +127,81 @@ fn opt_float(obj: &InMemDicomObject, tag: Tag, path: &Path, what: &str) -> Resul
     }
 }
 
-fn read_slice(path: &Path) -> Result<Slice> {
-    let obj = open_file(path)
-        .map_err(|e| Error::bad_file(path, format!("not a readable DICOM file: {e}")))?;
-    let syntax = obj
-        .meta()
-        .transfer_syntax()
-        .trim_end_matches(['\0', ' '])
-        .to_string();
-    let samples = opt_int(&obj, SAMPLES_PER_PIXEL, path, "SamplesPerPixel")?.unwrap_or(1);
+/// How the pixels of a slice are stored: size, sample width and the bits that hold the value.
+struct PixelLayout {
+    rows: usize,
+    cols: usize,
+    /// `BitsAllocated`: 8, 16 or 32.
+    bits: i64,
+    /// `BitsStored`.
+    stored: i64,
+    /// `HighBit`.
+    high: i64,
+    /// `PixelRepresentation` 1: two's complement.
+    signed: bool,
+}
+
+/// One grey sample per pixel, one frame, and a consistent bit layout.
+fn pixel_layout(obj: &InMemDicomObject, path: &Path) -> Result<PixelLayout> {
+    let samples = opt_int(obj, SAMPLES_PER_PIXEL, path, "SamplesPerPixel")?.unwrap_or(1);
     if samples != 1 {
-        return Err(Error::bad_file(
-            path,
-            format!("{samples} samples per pixel: only grey-level images are supported"),
-        ));
+        return Err(FormatError::SamplesPerPixel { samples }.in_file(path));
     }
-    let frames = opt_int(&obj, NUMBER_OF_FRAMES, path, "NumberOfFrames")?.unwrap_or(1);
+    let frames = opt_int(obj, NUMBER_OF_FRAMES, path, "NumberOfFrames")?.unwrap_or(1);
     if frames != 1 {
-        return Err(Error::bad_file(
-            path,
-            format!("multi-frame file ({frames} frames): only one slice per file is supported"),
-        ));
+        return Err(FormatError::MultiFrame { frames }.in_file(path));
     }
-    let rows = int(&obj, ROWS, path, "Rows")?;
-    let cols = int(&obj, COLUMNS, path, "Columns")?;
+    let rows = int(obj, ROWS, path, "Rows")?;
+    let cols = int(obj, COLUMNS, path, "Columns")?;
     if rows <= 0 || cols <= 0 {
-        return Err(Error::bad_file(
-            path,
-            format!("image has no pixels ({cols}x{rows})"),
-        ));
+        return Err(FormatError::NoPixels { cols, rows }.in_file(path));
     }
-    let (rows, cols) = (rows as usize, cols as usize);
-    let bits = int(&obj, BITS_ALLOCATED, path, "BitsAllocated")?;
+    let bits = int(obj, BITS_ALLOCATED, path, "BitsAllocated")?;
     if !matches!(bits, 8 | 16 | 32) {
-        return Err(Error::bad_file(
-            path,
-            format!("BitsAllocated {bits} is not supported (8, 16 or 32)"),
-        ));
+        return Err(FormatError::BitsAllocated { bits }.in_file(path));
     }
-    let stored = opt_int(&obj, BITS_STORED, path, "BitsStored")?.unwrap_or(bits);
-    let high = opt_int(&obj, HIGH_BIT, path, "HighBit")?.unwrap_or(stored - 1);
+    let stored = opt_int(obj, BITS_STORED, path, "BitsStored")?.unwrap_or(bits);
+    let high = opt_int(obj, HIGH_BIT, path, "HighBit")?.unwrap_or(stored - 1);
     if stored < 1 || stored > bits || high < stored - 1 || high >= bits {
-        return Err(Error::bad_file(
-            path,
-            format!("inconsistent BitsAllocated {bits}, BitsStored {stored}, HighBit {high}"),
-        ));
+        return Err(FormatError::BitLayout { bits, stored, high }.in_file(path));
     }
-    let signed = int(&obj, PIXEL_REPRESENTATION, path, "PixelRepresentation")? == 1;
-    let ipp = floats(&obj, IMAGE_POSITION, path, "ImagePositionPatient")?;
-    let iop = floats(&obj, IMAGE_ORIENTATION, path, "ImageOrientationPatient")?;
-    let ps = floats(&obj, PIXEL_SPACING, path, "PixelSpacing")?;
+    let signed = int(obj, PIXEL_REPRESENTATION, path, "PixelRepresentation")? == 1;
+    Ok(PixelLayout {
+        rows: rows as usize,
+        cols: cols as usize,
+        bits,
+        stored,
+        high,
+        signed,
+    })
+}
+
+/// Where a slice is: `ImagePositionPatient`, the two unit directions of
+/// `ImageOrientationPatient` and `[dx, dy]` from `PixelSpacing`.
+struct SlicePlacement {
+    position: Vector3<f64>,
+    row_dir: Vector3<f64>,
+    col_dir: Vector3<f64>,
+    spacing: [f64; 2],
+}
+
+fn slice_placement(obj: &InMemDicomObject, path: &Path) -> Result<SlicePlacement> {
+    let ipp = floats(obj, IMAGE_POSITION, path, "ImagePositionPatient")?;
+    let iop = floats(obj, IMAGE_ORIENTATION, path, "ImageOrientationPatient")?;
+    let ps = floats(obj, PIXEL_SPACING, path, "PixelSpacing")?;
     if ipp.len() != 3 || iop.len() != 6 || ps.len() != 2 {
-        return Err(Error::bad_file(
-            path,
-            format!(
-                "ImagePositionPatient, ImageOrientationPatient and PixelSpacing need 3, 6 and 2 values, not {}, {} and {}",
-                ipp.len(),
-                iop.len(),
-                ps.len()
-            ),
-        ));
+        return Err(FormatError::PlacementCounts {
+            position: ipp.len(),
+            orientation: iop.len(),
+            spacing: ps.len(),
+        }
+        .in_file(path));
     }
     if ps.iter().any(|&s| !(s.is_finite() && s > 0.0)) {
-        return Err(Error::bad_file(
-            path,
-            format!("PixelSpacing {ps:?} is not positive"),
-        ));
+        return Err(FormatError::PixelSpacing {
+            spacing: [ps[0], ps[1]],
+        }
+        .in_file(path));
     }
     let row_dir = Vector3::new(iop[0], iop[1], iop[2]);
     let col_dir = Vector3::new(iop[3], iop[4], iop[5]);
@@ -185,13 +209,21 @@ fn read_slice(path: &Path) -> Result<Slice> {
         && (col_dir.norm() - 1.0).abs() <= DIR_TOL
         && row_dir.dot(&col_dir).abs() <= DIR_TOL)
     {
-        return Err(Error::bad_file(
-            path,
-            format!("ImageOrientationPatient {iop:?} is not two orthonormal directions"),
-        ));
+        let mut cosines = [0.0; 6];
+        cosines.copy_from_slice(&iop);
+        return Err(FormatError::Orientation { cosines }.in_file(path));
     }
-    let series = obj
-        .element_opt(SERIES_UID)
+    Ok(SlicePlacement {
+        position: Vector3::new(ipp[0], ipp[1], ipp[2]),
+        row_dir: row_dir.normalize(),
+        col_dir: col_dir.normalize(),
+        spacing: [ps[1], ps[0]],
+    })
+}
+
+/// The `SeriesInstanceUID`, empty when absent.
+fn series_uid(obj: &InMemDicomObject) -> String {
+    obj.element_opt(SERIES_UID)
         .ok()
         .flatten()
         .and_then(|e| {
@@ -199,50 +231,60 @@ fn read_slice(path: &Path) -> Result<Slice> {
                 .ok()
                 .map(|s| s.trim_end_matches(['\0', ' ']).to_string())
         })
-        .unwrap_or_default();
-    let slope = opt_float(&obj, RESCALE_SLOPE, path, "RescaleSlope")?.unwrap_or(1.0);
-    let intercept = opt_float(&obj, RESCALE_INTERCEPT, path, "RescaleIntercept")?.unwrap_or(0.0);
+        .unwrap_or_default()
+}
+
+/// `(RescaleSlope, RescaleIntercept)`, `(1, 0)` when absent.
+fn rescale(obj: &InMemDicomObject, path: &Path) -> Result<(f64, f64)> {
+    let slope = opt_float(obj, RESCALE_SLOPE, path, "RescaleSlope")?.unwrap_or(1.0);
+    let intercept = opt_float(obj, RESCALE_INTERCEPT, path, "RescaleIntercept")?.unwrap_or(0.0);
     if !(slope.is_finite() && slope != 0.0 && intercept.is_finite()) {
-        return Err(Error::bad_file(
-            path,
-            format!("RescaleSlope {slope} / RescaleIntercept {intercept} are unusable"),
-        ));
+        return Err(FormatError::Rescale { slope, intercept }.in_file(path));
     }
-    let thickness = opt_float(&obj, SLICE_THICKNESS, path, "SliceThickness")?
-        .filter(|t| t.is_finite() && *t > 0.0);
+    Ok((slope, intercept))
+}
+
+/// The native pixel data's bytes, refusing compressed (encapsulated) data and short data.
+fn pixel_bytes<'a>(
+    obj: &'a InMemDicomObject,
+    path: &Path,
+    syntax: &str,
+    layout: &PixelLayout,
+) -> Result<std::borrow::Cow<'a, [u8]>> {
     let pixel = obj
         .element(PIXEL_DATA)
-        .map_err(|_| Error::bad_file(path, "no PixelData (7FE0,0010): not an image"))?;
+        .map_err(|_| FormatError::NoPixelData.in_file(path))?;
     let compressed = || {
-        Error::bad_file(
-            path,
-            format!(
-                "pixel data is compressed (transfer syntax {syntax}); only uncompressed DICOM is read: decompress it first (e.g. `gdcmconv --raw` or `dcmdjpeg`)"
-            ),
-        )
+        FormatError::Compressed {
+            syntax: syntax.to_string(),
+        }
+        .in_file(path)
     };
-    if !NATIVE_SYNTAXES.contains(&syntax.as_str()) {
+    if !NATIVE_SYNTAXES.contains(&syntax) {
         return Err(compressed());
     }
     // Encapsulated (fragmented) pixel data has no primitive bytes.
     let bytes = pixel.to_bytes().map_err(|_| compressed())?;
-    let n = rows * cols;
-    let width = bits as usize / 8;
-    if bytes.len() < n * width {
-        return Err(Error::bad_file(
-            path,
-            format!(
-                "PixelData holds {} bytes, Rows x Columns x BitsAllocated / 8 = {}",
-                bytes.len(),
-                n * width
-            ),
-        ));
+    let needed = layout.rows * layout.cols * (layout.bits as usize / 8);
+    if bytes.len() < needed {
+        return Err(FormatError::PixelDataShort {
+            bytes: bytes.len(),
+            needed,
+        }
+        .in_file(path));
     }
+    Ok(bytes)
+}
+
+/// The stored values (masked to `BitsStored`, sign-extended if signed), rescaled.
+fn pixel_values(bytes: &[u8], layout: &PixelLayout, (slope, intercept): (f64, f64)) -> Vec<f32> {
+    let width = layout.bits as usize / 8;
+    let stored = layout.stored;
     // The parser hands values over in native byte order, whatever the file's.
-    let shift = (high + 1 - stored) as u32;
+    let shift = (layout.high + 1 - stored) as u32;
     let mask: u64 = (1u64 << stored) - 1;
     let sign_bit: u64 = 1u64 << (stored - 1);
-    let data = bytes[..n * width]
+    bytes[..layout.rows * layout.cols * width]
         .chunks_exact(width)
         .map(|c| {
             let word = match width {
@@ -251,23 +293,42 @@ fn read_slice(path: &Path) -> Result<Slice> {
                 _ => u32::from_ne_bytes([c[0], c[1], c[2], c[3]]) as u64,
             };
             let v = (word >> shift) & mask;
-            let v = if signed && v & sign_bit != 0 {
+            let v = if layout.signed && v & sign_bit != 0 {
                 v as i64 - (1i64 << stored)
             } else {
                 v as i64
             };
             (v as f64 * slope + intercept) as f32
         })
-        .collect();
+        .collect()
+}
+
+/// Reads one file of a series: its layout, placement, series and rescaled values.
+fn read_slice(path: &Path) -> Result<Slice> {
+    let obj = open_file(path)
+        .map_err(|e| Error::bad_file(path, format!("not a readable DICOM file: {e}")))?;
+    let syntax = obj
+        .meta()
+        .transfer_syntax()
+        .trim_end_matches(['\0', ' '])
+        .to_string();
+    let layout = pixel_layout(&obj, path)?;
+    let place = slice_placement(&obj, path)?;
+    let series = series_uid(&obj);
+    let rescale = rescale(&obj, path)?;
+    let thickness = opt_float(&obj, SLICE_THICKNESS, path, "SliceThickness")?
+        .filter(|t| t.is_finite() && *t > 0.0);
+    let bytes = pixel_bytes(&obj, path, &syntax, &layout)?;
+    let data = pixel_values(&bytes, &layout, rescale);
     Ok(Slice {
         path: path.to_path_buf(),
         series,
-        rows,
-        cols,
-        position: Vector3::new(ipp[0], ipp[1], ipp[2]),
-        row_dir: row_dir.normalize(),
-        col_dir: col_dir.normalize(),
-        spacing: [ps[1], ps[0]],
+        rows: layout.rows,
+        cols: layout.cols,
+        position: place.position,
+        row_dir: place.row_dir,
+        col_dir: place.col_dir,
+        spacing: place.spacing,
         thickness,
         data,
     })
@@ -280,7 +341,7 @@ fn read_slice(path: &Path) -> Result<Slice> {
 /// `source` (the folder or file asked for) names the error when there are no files.
 pub fn read_dicom_series(source: &Path, files: &[PathBuf]) -> Result<Volume> {
     if files.is_empty() {
-        return Err(Error::bad_file(source, "no DICOM (.dcm) files"));
+        return Err(FormatError::NoDicomFiles.in_file(source));
     }
     let mut slices = files
         .iter()
@@ -310,41 +371,37 @@ pub fn read_dicom_series(source: &Path, files: &[PathBuf]) -> Result<Volume> {
 fn check_same_series(slices: &[Slice]) -> Result<()> {
     let first = &slices[0];
     for s in &slices[1..] {
-        let other = |what: String| Error::bad_file(&s.path, what);
-        if s.series != first.series {
-            return Err(other(format!(
-                "belongs to series '{}' but {} to series '{}': one series per folder",
-                s.series,
-                first.path.display(),
-                first.series
-            )));
-        }
-        if (s.rows, s.cols) != (first.rows, first.cols) {
-            return Err(other(format!(
-                "is {}x{} but {} is {}x{} (columns x rows)",
-                s.cols,
-                s.rows,
-                first.path.display(),
-                first.cols,
-                first.rows
-            )));
-        }
-        if (0..2).any(|a| (s.spacing[a] - first.spacing[a]).abs() > 1e-6 * first.spacing[a]) {
-            return Err(other(format!(
-                "has pixel spacing {:?} but {} has {:?} (dx, dy)",
-                s.spacing,
-                first.path.display(),
-                first.spacing
-            )));
-        }
-        if (s.row_dir - first.row_dir).norm() > DIR_TOL
+        let cause = if s.series != first.series {
+            FormatError::OtherSeries {
+                series: s.series.clone(),
+                first: first.path.clone(),
+                first_series: first.series.clone(),
+            }
+        } else if (s.rows, s.cols) != (first.rows, first.cols) {
+            FormatError::OtherSize {
+                cols: s.cols,
+                rows: s.rows,
+                first: first.path.clone(),
+                first_cols: first.cols,
+                first_rows: first.rows,
+            }
+        } else if (0..2).any(|a| (s.spacing[a] - first.spacing[a]).abs() > 1e-6 * first.spacing[a])
+        {
+            FormatError::OtherPixelSpacing {
+                spacing: s.spacing,
+                first: first.path.clone(),
+                first_spacing: first.spacing,
+            }
+        } else if (s.row_dir - first.row_dir).norm() > DIR_TOL
             || (s.col_dir - first.col_dir).norm() > DIR_TOL
         {
-            return Err(other(format!(
-                "has another slice orientation than {}",
-                first.path.display()
-            )));
-        }
+            FormatError::OtherOrientation {
+                first: first.path.clone(),
+            }
+        } else {
+            continue;
+        };
+        return Err(cause.in_file(&s.path));
     }
     Ok(())
 }
@@ -365,35 +422,32 @@ fn slice_spacing(slices: &[Slice], normal: &Vector3<f64>) -> Result<f64> {
     let tiny = 1e-6 * mean.abs().max(1.0);
     for k in 1..slices.len() {
         if z[k] - z[k - 1] <= tiny {
-            return Err(Error::bad_file(
-                &slices[k].path,
-                format!("has the same position as {}", slices[k - 1].path.display()),
-            ));
+            return Err(FormatError::SamePosition {
+                other: slices[k - 1].path.clone(),
+            }
+            .in_file(&slices[k].path));
         }
     }
     for k in 1..slices.len() {
         let (s, prev, gap) = (&slices[k], &slices[k - 1], z[k] - z[k - 1]);
         if (gap - typical).abs() > 0.01 * typical {
-            return Err(Error::bad_file(
-                &s.path,
-                format!(
-                    "is {gap:.4} mm from the previous slice ({}) but the usual slice spacing is {typical:.4} mm: uneven spacing (missing or extra slice?)",
-                    prev.path.display()
-                ),
-            ));
+            return Err(FormatError::UnevenSpacing {
+                gap,
+                previous: prev.path.clone(),
+                typical,
+            }
+            .in_file(&s.path));
         }
     }
     for (s, zk) in slices.iter().zip(&z).skip(1) {
         let along = s.position - first.position;
         let off = (along - (zk - z[0]) * normal).norm();
         if off > 0.01 * mean {
-            return Err(Error::bad_file(
-                &s.path,
-                format!(
-                    "lies {off:.4} mm off the slice normal through {}: sheared (tilted-gantry) series are not supported",
-                    first.path.display()
-                ),
-            ));
+            return Err(FormatError::Sheared {
+                off,
+                first: first.path.clone(),
+            }
+            .in_file(&s.path));
         }
     }
     Ok(mean)
@@ -402,7 +456,7 @@ fn slice_spacing(slices: &[Slice], normal: &Vector3<f64>) -> Result<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::image::{read_volume, ReadOptions};
+    use crate::io::{read_volume, VolumeReadOptions};
     use dicom_core::value::{PixelFragmentSequence, PrimitiveValue};
     use dicom_core::{dicom_value, VR};
     use dicom_object::mem::InMemElement;
@@ -545,7 +599,7 @@ mod tests {
     }
 
     fn read(path: &Path) -> Result<Volume> {
-        read_volume(path, &ReadOptions::default())
+        read_volume(path, &VolumeReadOptions::default())
     }
 
     #[test]

@@ -1,0 +1,261 @@
+//! NIfTI-1 volumes (`.nii`, `.nii.gz`), through the `nifti` crate for reading: the geometry
+//! from the sform, else the qform, else the voxel sizes (see the module notes of
+//! [`read_volume`](super::read_volume)); any grey voxel type, scaled by `scl_slope` /
+//! `scl_inter`. Written as float32 with the geometry in the sform.
+
+use std::io::Write;
+use std::path::Path;
+
+use nalgebra::{Matrix3, Vector3};
+use nifti::{NiftiHeader, NiftiObject, NiftiType as T, NiftiVolume, ReaderOptions};
+
+use super::{write_atomic, FormatError};
+use crate::image::Volume;
+use crate::{Error, Result};
+
+/// Splits a 3x3 linear map (columns: world step along each grid axis) into direction cosines
+/// and spacing.
+fn split_affine(path: &Path, a: &Matrix3<f64>) -> Result<(Matrix3<f64>, [f64; 3])> {
+    let mut dir = *a;
+    let mut spacing = [0.0; 3];
+    for (c, sp) in spacing.iter_mut().enumerate() {
+        let n = a.column(c).norm();
+        if !(n.is_finite() && n > 0.0) {
+            return Err(FormatError::AffineAxis { axis: c }.in_file(path));
+        }
+        *sp = n;
+        dir.set_column(c, &(a.column(c) / n));
+    }
+    if dir.determinant().abs() < 1e-6 {
+        return Err(FormatError::AffineSingular.in_file(path));
+    }
+    Ok((dir, spacing))
+}
+
+/// The grid size of a 2D or 3D image (more dimensions of size 1 are allowed).
+fn nifti_dims(path: &Path, h: &NiftiHeader) -> Result<[usize; 3]> {
+    let ndim = h.dim[0] as usize;
+    if !(1..=7).contains(&ndim) {
+        return Err(FormatError::NiftiRank {
+            dim0: h.dim[0] as i64,
+        }
+        .in_file(path));
+    }
+    let dim = |a: usize| if a <= ndim { h.dim[a] as usize } else { 1 };
+    if (4..=7).any(|a| dim(a) > 1) {
+        return Err(FormatError::NiftiDimensions {
+            ndim,
+            dims: h.dim[1..=ndim].iter().map(|&d| d as i64).collect(),
+        }
+        .in_file(path));
+    }
+    let dims = [dim(1), dim(2), dim(3)];
+    if dims.contains(&0) {
+        return Err(FormatError::NoVoxels.in_file(path));
+    }
+    Ok(dims)
+}
+
+/// The voxel-to-world map of the header: its linear part (columns: world step along each grid
+/// axis) and the origin, from the sform, else the qform, else `pixdim`.
+fn nifti_affine(h: &NiftiHeader) -> (Matrix3<f64>, [f64; 3]) {
+    let pix = |a: usize| {
+        let p = h.pixdim[a] as f64;
+        if p.is_finite() && p > 0.0 {
+            p
+        } else {
+            1.0
+        }
+    };
+    if h.sform_code > 0 {
+        let r = [h.srow_x, h.srow_y, h.srow_z];
+        let m = Matrix3::from_fn(|i, j| r[i][j] as f64);
+        (m, [r[0][3] as f64, r[1][3] as f64, r[2][3] as f64])
+    } else if h.qform_code > 0 {
+        let (b, c, d) = (h.quatern_b as f64, h.quatern_c as f64, h.quatern_d as f64);
+        let a = (1.0 - (b * b + c * c + d * d)).max(0.0).sqrt();
+        #[rustfmt::skip]
+        let r = Matrix3::new(
+            a * a + b * b - c * c - d * d, 2.0 * (b * c - a * d), 2.0 * (b * d + a * c),
+            2.0 * (b * c + a * d), a * a + c * c - b * b - d * d, 2.0 * (c * d - a * b),
+            2.0 * (b * d - a * c), 2.0 * (c * d + a * b), a * a + d * d - c * c - b * b,
+        );
+        let qfac = if h.pixdim[0] < 0.0 { -1.0 } else { 1.0 };
+        let s = Matrix3::from_diagonal(&Vector3::new(pix(1), pix(2), qfac * pix(3)));
+        (
+            r * s,
+            [h.quatern_x as f64, h.quatern_y as f64, h.quatern_z as f64],
+        )
+    } else {
+        (
+            Matrix3::from_diagonal(&Vector3::new(pix(1), pix(2), pix(3))),
+            [0.0; 3],
+        )
+    }
+}
+
+/// The voxel values as `f32`, whatever their stored type.
+fn voxel_values(path: &Path, vol: nifti::InMemNiftiVolume) -> Result<Vec<f32>> {
+    let conv = |e: nifti::NiftiError| Error::bad_file(path, format!("bad voxel data: {e}"));
+    Ok(match vol.data_type() {
+        T::Uint8 => cast(vol.into_nifti_typed_data::<u8>().map_err(conv)?),
+        T::Int8 => cast(vol.into_nifti_typed_data::<i8>().map_err(conv)?),
+        T::Uint16 => cast(vol.into_nifti_typed_data::<u16>().map_err(conv)?),
+        T::Int16 => cast(vol.into_nifti_typed_data::<i16>().map_err(conv)?),
+        T::Uint32 => cast(vol.into_nifti_typed_data::<u32>().map_err(conv)?),
+        T::Int32 => cast(vol.into_nifti_typed_data::<i32>().map_err(conv)?),
+        T::Uint64 => cast(vol.into_nifti_typed_data::<u64>().map_err(conv)?),
+        T::Int64 => cast(vol.into_nifti_typed_data::<i64>().map_err(conv)?),
+        T::Float32 => vol.into_nifti_typed_data::<f32>().map_err(conv)?,
+        T::Float64 => cast(vol.into_nifti_typed_data::<f64>().map_err(conv)?),
+        other => {
+            return Err(FormatError::VoxelType {
+                name: format!("{other:?}"),
+            }
+            .in_file(path))
+        }
+    })
+}
+
+/// Reads a NIfTI-1 file (`.nii` or `.nii.gz`) as a volume.
+pub(super) fn read_nifti(path: &Path) -> Result<Volume> {
+    let obj = ReaderOptions::new()
+        .read_file(path)
+        .map_err(|e| Error::bad_file(path, format!("not a readable NIfTI file: {e}")))?;
+    let h = obj.header().clone();
+    let dims = nifti_dims(path, &h)?;
+    let (lin, origin) = nifti_affine(&h);
+    let (direction, spacing) = split_affine(path, &lin)?;
+    let n = dims[0] * dims[1] * dims[2];
+    let mut data = voxel_values(path, obj.into_volume())?;
+    if data.len() < n {
+        return Err(FormatError::VoxelCount {
+            found: data.len(),
+            expected: n,
+        }
+        .in_file(path));
+    }
+    data.truncate(n);
+    let (slope, inter) = (h.scl_slope, h.scl_inter);
+    if slope != 0.0 && slope.is_finite() && inter.is_finite() && (slope != 1.0 || inter != 0.0) {
+        for v in &mut data {
+            *v = *v * slope + inter;
+        }
+    }
+    Ok(Volume {
+        dims,
+        spacing,
+        origin,
+        direction,
+        data,
+    })
+}
+
+fn cast<T: num_like::ToF32>(v: Vec<T>) -> Vec<f32> {
+    v.into_iter().map(|x| x.to_f32()).collect()
+}
+
+mod num_like {
+    /// Lossy conversion of a voxel value to `f32`.
+    pub trait ToF32 {
+        fn to_f32(self) -> f32;
+    }
+    macro_rules! impl_to_f32 {
+        ($($t:ty),*) => { $(impl ToF32 for $t { fn to_f32(self) -> f32 { self as f32 } })* };
+    }
+    impl_to_f32!(u8, i8, u16, i16, u32, i32, u64, i64, f64);
+}
+
+/// Writes a volume as NIfTI-1 (`.nii`, or gzip-compressed if the name ends in `.gz`), float32,
+/// with its geometry as the sform (and `sform_code` 2, aligned) so it re-reads identically.
+pub fn write_nifti(path: &Path, vol: &Volume) -> Result<()> {
+    let mut h = vec![0u8; 352];
+    let put_i32 =
+        |h: &mut Vec<u8>, at: usize, v: i32| h[at..at + 4].copy_from_slice(&v.to_le_bytes());
+    let put_i16 =
+        |h: &mut Vec<u8>, at: usize, v: i16| h[at..at + 2].copy_from_slice(&v.to_le_bytes());
+    let put_f32 =
+        |h: &mut Vec<u8>, at: usize, v: f32| h[at..at + 4].copy_from_slice(&v.to_le_bytes());
+    put_i32(&mut h, 0, 348);
+    let ndim = if vol.is_2d() { 2 } else { 3 };
+    let dims = [
+        ndim,
+        vol.dims[0] as i16,
+        vol.dims[1] as i16,
+        vol.dims[2] as i16,
+        1,
+        1,
+        1,
+        1,
+    ];
+    if vol.dims.iter().any(|&d| d > i16::MAX as usize) {
+        return Err(FormatError::NiftiTooLarge { max: i16::MAX }.in_file(path));
+    }
+    for (a, &d) in dims.iter().enumerate() {
+        put_i16(&mut h, 40 + 2 * a, d);
+    }
+    put_i16(&mut h, 70, 16); // datatype FLOAT32
+    put_i16(&mut h, 72, 32); // bitpix
+    put_f32(&mut h, 76, 1.0); // pixdim[0] = qfac
+    for a in 0..3 {
+        put_f32(&mut h, 80 + 4 * a, vol.spacing[a] as f32);
+    }
+    put_f32(&mut h, 108, 352.0); // vox_offset
+    put_f32(&mut h, 112, 1.0); // scl_slope
+    h[123] = 2; // xyzt_units: mm
+    put_i16(&mut h, 252, 0); // qform_code
+    put_i16(&mut h, 254, 2); // sform_code: aligned
+    for r in 0..3 {
+        for c in 0..3 {
+            let v = vol.direction[(r, c)] * vol.spacing[c];
+            put_f32(&mut h, 280 + 16 * r + 4 * c, v as f32);
+        }
+        put_f32(&mut h, 280 + 16 * r + 12, vol.origin[r] as f32);
+    }
+    h[344..348].copy_from_slice(b"n+1\0");
+    let mut body = h;
+    body.reserve(4 * vol.len());
+    for v in &vol.data {
+        body.extend_from_slice(&v.to_le_bytes());
+    }
+    let gz = path.to_string_lossy().to_ascii_lowercase().ends_with(".gz");
+    write_atomic(path, |f| {
+        if gz {
+            let mut e = flate2::write::GzEncoder::new(f, flate2::Compression::new(6));
+            e.write_all(&body)?;
+            e.finish()?;
+            Ok(())
+        } else {
+            f.write_all(&body)
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::{read_volume, VolumeReadOptions};
+
+    #[test]
+    fn nifti_round_trip_keeps_oblique_geometry() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut v = Volume::filled([5, 4, 3], 0.0);
+        for (n, x) in v.data.iter_mut().enumerate() {
+            *x = ((n * 37) % 251) as f32 * 0.5;
+        }
+        let r = nalgebra::Rotation3::from_euler_angles(0.3, -0.2, 0.5);
+        v.direction = *r.matrix();
+        v.spacing = [0.7, 1.1, 2.5];
+        v.origin = [-10.0, 4.0, 30.0];
+        for name in ["v.nii", "v.nii.gz"] {
+            let p = dir.path().join(name);
+            write_nifti(&p, &v).unwrap();
+            let back = read_volume(&p, &VolumeReadOptions::default()).unwrap();
+            assert_eq!(back.dims, v.dims);
+            assert_eq!(back.data, v.data);
+            for ijk in [[0.0, 0.0, 0.0], [4.0, 3.0, 2.0], [1.0, 2.0, 0.5]] {
+                assert!((back.world(ijk) - v.world(ijk)).norm() < 1e-4);
+            }
+        }
+    }
+}
