@@ -11,8 +11,9 @@
 //! `origin=0`), which the cross-check script compares against. A 2D image (depth 1) is filtered
 //! in its plane only.
 
+use super::ImageError;
 use super::Volume;
-use crate::{Error, Result};
+use crate::Result;
 
 /// The mirror index of `t` (any integer) into `0..n` (scipy's `reflect` mode).
 #[inline]
@@ -31,9 +32,7 @@ fn window(k: usize) -> (isize, isize) {
 
 fn check_k(k: usize) -> Result<()> {
     if k == 0 {
-        return Err(Error::BadInput(
-            "filter size k must be at least 1".to_string(),
-        ));
+        return Err(ImageError::FilterSize.into());
     }
     Ok(())
 }

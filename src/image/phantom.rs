@@ -38,8 +38,9 @@ use super::distance::signed_distance;
 use super::filter::mean_filter;
 use super::register::Transform;
 use super::segment::mask_measure;
+use super::ImageError;
 use super::Volume;
-use crate::{Error, Result};
+use crate::Result;
 
 /// Noise added to the phantom images.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -126,101 +127,15 @@ pub fn phantom(
     brain: &Volume,
     p: &PhantomParams,
 ) -> Result<Vec<PhantomScan>> {
-    for (what, m) in [("ventricle mask", ventricles), ("brain mask", brain)] {
-        if m.dims != image.dims {
-            return Err(Error::BadInput(format!(
-                "the {what} is {}x{}x{} but the image is {}x{}x{}",
-                m.dims[0], m.dims[1], m.dims[2], image.dims[0], image.dims[1], image.dims[2]
-            )));
-        }
-        let n = m.data.iter().filter(|&&v| v > 0.0).count();
-        if n == 0 || n == m.len() {
-            return Err(Error::BadInput(format!(
-                "the {what} is {}",
-                if n == 0 { "empty" } else { "the whole image" }
-            )));
-        }
-    }
-    if p.times < 3 {
-        return Err(Error::BadInput(format!(
-            "a phantom needs at least 3 times, got {}",
-            p.times
-        )));
-    }
-    if !(p.enlarge.is_finite() && p.enlarge >= 0.0 && p.brain_growth.is_finite()) {
-        return Err(Error::BadInput(
-            "enlargement and brain growth must be finite, enlargement >= 0".into(),
-        ));
-    }
-    let dims = image.dims;
-    let h = image.spacing;
-    let is_2d = image.is_2d();
-    let smooth = |m: &Volume| -> Result<Vec<f64>> {
-        let sd = image.with_data(signed_distance(m).iter().map(|&v| v as f32).collect());
-        Ok(mean_filter(&sd, 3)?
-            .data
-            .into_iter()
-            .map(f64::from)
-            .collect())
-    };
-    let phi = smooth(ventricles)?;
-    let psi = smooth(brain)?;
-    let normal = gradient_normals(&phi, dims, h);
-    // Ventricle statistics: CSF intensity, extent, shunt point (grid mm).
-    let mut csf = 0.0;
-    let mut count = 0.0;
-    let (mut imin, mut imax) = (usize::MAX, 0usize);
-    let mut shunt = [0usize; 3];
-    for k in 0..dims[2] {
-        for j in 0..dims[1] {
-            for i in 0..dims[0] {
-                let n = image.index(i, j, k);
-                if ventricles.data[n] > 0.0 {
-                    csf += image.data[n] as f64;
-                    count += 1.0;
-                    imin = imin.min(i);
-                    if i >= imax {
-                        imax = i;
-                        shunt = [i, j, k];
-                    }
-                }
-            }
-        }
-    }
-    let csf = (csf / count) as f32;
-    let shunt = p.shunt.unwrap_or(shunt);
-    if (0..3).any(|a| shunt[a] >= dims[a]) {
-        return Err(Error::BadInput(format!(
-            "shunt point {:?} is outside the image",
-            shunt
-        )));
-    }
-    let sigma = (0.5 * (imax - imin + 1) as f64 * h[0]).max(2.0 * h[0]);
-    let gm = {
-        let (mut s, mut c) = (0.0, 0.0);
-        for (n, &v) in psi.iter().enumerate() {
-            if (-2.0..=0.0).contains(&v) {
-                s += image.data[n] as f64;
-                c += 1.0;
-            }
-        }
-        if c > 0.0 {
-            (s / c) as f32
-        } else {
-            csf
-        }
-    };
+    check_inputs(image, ventricles, brain, p)?;
+    let model = Model::new(image, ventricles, brain, p)?;
     let (lo, hi) = image
         .data
         .iter()
         .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &v| {
             (a.min(v), b.max(v))
         });
-    // The tissue to push outward, with the given ventricles filled from their surroundings so
-    // that no CSF bleeds outside the true masks through the interpolation.
-    let tissue = inpaint(image, ventricles);
-    let e = p.enlarge;
-    let r_far = (4.0 * e).max(10.0);
+    let dims = image.dims;
     let centre = image.world([
         (dims[0] - 1) as f64 / 2.0,
         (dims[1] - 1) as f64 / 2.0,
@@ -231,6 +146,158 @@ pub fn phantom(
     for t in 0..p.times {
         let u = 3.0 * t as f64 / (p.times - 1) as f64;
         let growth = lerp_keys(&[0.0, 0.0, 0.0, p.brain_growth], u);
+        let mut a = model.anatomy(image, u, growth);
+        let rigid = if t > 0 && (p.rigid_deg > 0.0 || p.rigid_mm > 0.0) {
+            random_rigid(&mut rng, p, image, centre)
+        } else {
+            Transform::identity(centre)
+        };
+        if rigid.matrix != Matrix3::identity() || rigid.translation != Vector3::zeros() {
+            a.move_rigidly(&rigid);
+        }
+        add_noise(&mut a.image.data, p.noise, &mut rng);
+        // Keep the given image's intensity range (an 8-bit input stays 8-bit).
+        for v in a.image.data.iter_mut() {
+            *v = v.clamp(lo, hi);
+        }
+        let ventricle_measure = mask_measure(&a.ventricles);
+        let brain_measure = mask_measure(&a.brain);
+        scans.push(PhantomScan {
+            image: a.image,
+            ventricles: a.ventricles,
+            brain: a.brain,
+            displacement: a.displacement,
+            u,
+            rigid,
+            ventricle_measure,
+            brain_measure,
+        });
+    }
+    Ok(scans)
+}
+
+/// The masks must be on the image's grid and neither empty nor the whole image; at least 3
+/// times; finite sizes.
+fn check_inputs(
+    image: &Volume,
+    ventricles: &Volume,
+    brain: &Volume,
+    p: &PhantomParams,
+) -> Result<()> {
+    for (what, m) in [("ventricle mask", ventricles), ("brain mask", brain)] {
+        if m.dims != image.dims {
+            return Err(ImageError::PhantomMaskSize {
+                what: what.to_string(),
+                dims: m.dims,
+                image_dims: image.dims,
+            }
+            .into());
+        }
+        let n = m.data.iter().filter(|&&v| v > 0.0).count();
+        if n == 0 || n == m.len() {
+            return Err(ImageError::PhantomMaskCoverage {
+                what: what.to_string(),
+                empty: n == 0,
+            }
+            .into());
+        }
+    }
+    if p.times < 3 {
+        return Err(ImageError::PhantomTimes { times: p.times }.into());
+    }
+    if !(p.enlarge.is_finite() && p.enlarge >= 0.0 && p.brain_growth.is_finite()) {
+        return Err(ImageError::PhantomGrowth.into());
+    }
+    Ok(())
+}
+
+/// What every time of the series is built from (see the module notes).
+struct Model {
+    /// Smoothed signed distance of the given ventricles (mm).
+    phi: Vec<f64>,
+    /// Smoothed signed distance of the given brain (mm).
+    psi: Vec<f64>,
+    /// Outward unit normal of the ventricles (grid axes).
+    normal: Vec<[f64; 3]>,
+    /// Mean intensity of the given ventricles.
+    csf: f32,
+    /// Mean intensity of the outer 2 mm of the brain.
+    rim: f32,
+    /// The shunt voxel.
+    shunt: [usize; 3],
+    /// Deviation of the Gaussian bump around the shunt (mm).
+    sigma: f64,
+    /// The image with the ventricles filled from their surroundings.
+    tissue: Volume,
+    /// The enlargement `E` (mm).
+    enlarge: f64,
+    /// Where the push falls to 0 (mm from the ventricles).
+    r_far: f64,
+}
+
+impl Model {
+    fn new(
+        image: &Volume,
+        ventricles: &Volume,
+        brain: &Volume,
+        p: &PhantomParams,
+    ) -> Result<Model> {
+        let dims = image.dims;
+        let h = image.spacing;
+        let smooth = |m: &Volume| -> Result<Vec<f64>> {
+            let sd = image.with_data(signed_distance(m).iter().map(|&v| v as f32).collect());
+            Ok(mean_filter(&sd, 3)?
+                .data
+                .into_iter()
+                .map(f64::from)
+                .collect())
+        };
+        let phi = smooth(ventricles)?;
+        let psi = smooth(brain)?;
+        let normal = gradient_normals(&phi, dims, h);
+        let (csf, imin, imax, last) = ventricle_stats(image, ventricles);
+        let shunt = p.shunt.unwrap_or(last);
+        if (0..3).any(|a| shunt[a] >= dims[a]) {
+            return Err(ImageError::ShuntOutside { shunt }.into());
+        }
+        let sigma = (0.5 * (imax - imin + 1) as f64 * h[0]).max(2.0 * h[0]);
+        let rim = {
+            let (mut s, mut c) = (0.0, 0.0);
+            for (n, &v) in psi.iter().enumerate() {
+                if (-2.0..=0.0).contains(&v) {
+                    s += image.data[n] as f64;
+                    c += 1.0;
+                }
+            }
+            if c > 0.0 {
+                (s / c) as f32
+            } else {
+                csf
+            }
+        };
+        // The tissue to push outward, with the given ventricles filled from their surroundings
+        // so that no CSF bleeds outside the true masks through the interpolation.
+        let tissue = inpaint(image, ventricles);
+        let e = p.enlarge;
+        Ok(Model {
+            phi,
+            psi,
+            normal,
+            csf,
+            rim,
+            shunt,
+            sigma,
+            tissue,
+            enlarge: e,
+            r_far: (4.0 * e).max(10.0),
+        })
+    }
+
+    /// The true anatomy at key-frame parameter `u` with brain growth `growth`, in the given
+    /// image's frame.
+    fn anatomy(&self, image: &Volume, u: f64, growth: f64) -> Anatomy {
+        let (dims, h, shunt, e) = (image.dims, image.spacing, self.shunt, self.enlarge);
+        let (phi, psi, sigma, r_far) = (&self.phi, &self.psi, self.sigma, self.r_far);
         let nvox = image.len();
         let mut img = vec![0f32; nvox];
         let mut vent = vec![0f32; nvox];
@@ -258,7 +325,7 @@ pub fn phantom(
                     } else {
                         ((r_far - phi[n]) / (r_far - a).max(1e-9)).clamp(0.0, 1.0)
                     };
-                    let nv = normal[n];
+                    let nv = self.normal[n];
                     let d = [a * hf * nv[0], a * hf * nv[1], a * hf * nv[2]];
                     let dw = image.direction * Vector3::new(d[0], d[1], d[2]);
                     disp[3 * n..3 * n + 3].copy_from_slice(&[
@@ -267,11 +334,11 @@ pub fn phantom(
                         dw.z as f32,
                     ]);
                     img[n] = if inside {
-                        csf
+                        self.csf
                     } else if psi[n] >= 0.0 && inside_brain {
-                        gm
+                        self.rim
                     } else {
-                        tissue.sample([
+                        self.tissue.sample([
                             i as f64 - d[0] / h[0],
                             j as f64 - d[1] / h[1],
                             k as f64 - d[2] / h[2],
@@ -280,117 +347,159 @@ pub fn phantom(
                 }
             }
         }
-        let rigid = if t > 0 && (p.rigid_deg > 0.0 || p.rigid_mm > 0.0) {
-            let ang = rng.gen_range(-1.0..=1.0) * p.rigid_deg.to_radians();
-            let axis = if is_2d {
-                Vector3::z()
-            } else {
-                let v = Vector3::new(
-                    rng.gen_range(-1.0..1.0),
-                    rng.gen_range(-1.0..1.0),
-                    rng.gen_range(-1.0..1.0),
-                );
-                if v.norm() < 1e-6 {
-                    Vector3::z()
-                } else {
-                    v
-                }
-            };
-            // In 2D the rotation is about the image plane's normal.
-            let axis = if is_2d { image.direction * axis } else { axis };
-            let rot = Rotation3::from_axis_angle(&Unit::new_normalize(axis), ang);
-            let mut shift = Vector3::new(
-                rng.gen_range(-1.0..=1.0) * p.rigid_mm,
-                rng.gen_range(-1.0..=1.0) * p.rigid_mm,
-                rng.gen_range(-1.0..=1.0) * p.rigid_mm,
-            );
-            if is_2d {
-                // Keep the shift in the image plane.
-                let nz = image.direction.column(2).into_owned();
-                shift -= nz * nz.dot(&shift);
-            }
-            Transform {
-                matrix: *rot.matrix(),
-                center: centre,
-                translation: shift,
-            }
-        } else {
-            Transform::identity(centre)
-        };
-        let mut scan_img = image.with_data(img);
-        let mut scan_vent = image.with_data(vent);
-        let mut scan_brain = image.with_data(br);
-        if rigid.matrix != Matrix3::identity() || rigid.translation != Vector3::zeros() {
-            let moved = |v: &Volume, binary: bool| -> Volume {
-                let mut out = v.clone();
-                for k in 0..dims[2] {
-                    for j in 0..dims[1] {
-                        for i in 0..dims[0] {
-                            let y = v.world([i as f64, j as f64, k as f64]);
-                            let x = rigid.apply_inverse(&y);
-                            let s = v.sample(v.index_of(&x));
-                            let n = v.index(i, j, k);
-                            out.data[n] = if binary { (s > 0.5) as u8 as f32 } else { s };
-                        }
+        Anatomy {
+            image: image.with_data(img),
+            ventricles: image.with_data(vent),
+            brain: image.with_data(br),
+            displacement: disp,
+        }
+    }
+}
+
+/// The mean intensity of the ventricles, their extent `(imin, imax)` along grid axis 0, and
+/// the ventricle voxel with the largest `i` (the last in storage order among those).
+fn ventricle_stats(image: &Volume, ventricles: &Volume) -> (f32, usize, usize, [usize; 3]) {
+    let dims = image.dims;
+    let mut csf = 0.0;
+    let mut count = 0.0;
+    let (mut imin, mut imax) = (usize::MAX, 0usize);
+    let mut shunt = [0usize; 3];
+    for k in 0..dims[2] {
+        for j in 0..dims[1] {
+            for i in 0..dims[0] {
+                let n = image.index(i, j, k);
+                if ventricles.data[n] > 0.0 {
+                    csf += image.data[n] as f64;
+                    count += 1.0;
+                    imin = imin.min(i);
+                    if i >= imax {
+                        imax = i;
+                        shunt = [i, j, k];
                     }
                 }
-                out
-            };
-            scan_img = moved(&scan_img, false);
-            scan_vent = moved(&scan_vent, true);
-            scan_brain = moved(&scan_brain, true);
-            let mut moved_disp = vec![0f32; 3 * nvox];
-            for c in 0..3 {
-                let comp = image.with_data((0..nvox).map(|n| disp[3 * n + c]).collect());
-                let m = moved(&comp, false);
-                for n in 0..nvox {
-                    moved_disp[3 * n + c] = m.data[n];
-                }
-            }
-            for n in 0..nvox {
-                let v = rigid.matrix
-                    * Vector3::new(
-                        moved_disp[3 * n] as f64,
-                        moved_disp[3 * n + 1] as f64,
-                        moved_disp[3 * n + 2] as f64,
-                    );
-                disp[3 * n..3 * n + 3].copy_from_slice(&[v.x as f32, v.y as f32, v.z as f32]);
             }
         }
-        match p.noise {
-            Noise::None => {}
-            Noise::Ct(s) | Noise::Mr(s) => {
-                let rician = matches!(p.noise, Noise::Mr(_));
-                for v in scan_img.data.iter_mut() {
-                    let (n1, n2) = gauss_pair(&mut rng);
-                    let x = *v as f64;
-                    let y = if rician {
-                        ((x + s * n1).powi(2) + (s * n2).powi(2)).sqrt()
-                    } else {
-                        x + s * n1
-                    };
-                    *v = y as f32;
-                }
-            }
-        }
-        // Keep the given image's intensity range (an 8-bit input stays 8-bit).
-        for v in scan_img.data.iter_mut() {
-            *v = v.clamp(lo, hi);
-        }
-        let ventricle_measure = mask_measure(&scan_vent);
-        let brain_measure = mask_measure(&scan_brain);
-        scans.push(PhantomScan {
-            image: scan_img,
-            ventricles: scan_vent,
-            brain: scan_brain,
-            displacement: disp,
-            u,
-            rigid,
-            ventricle_measure,
-            brain_measure,
-        });
     }
-    Ok(scans)
+    ((csf / count) as f32, imin, imax, shunt)
+}
+
+/// One scan's image, true masks and true displacement (world mm, 3 per voxel).
+struct Anatomy {
+    image: Volume,
+    ventricles: Volume,
+    brain: Volume,
+    displacement: Vec<f32>,
+}
+
+impl Anatomy {
+    /// Moves the scan by `rigid`: the images and masks resampled, the displacement resampled
+    /// and rotated.
+    fn move_rigidly(&mut self, rigid: &Transform) {
+        let dims = self.image.dims;
+        let nvox = self.image.len();
+        let moved = |v: &Volume, binary: bool| -> Volume {
+            let mut out = v.clone();
+            for k in 0..dims[2] {
+                for j in 0..dims[1] {
+                    for i in 0..dims[0] {
+                        let y = v.world([i as f64, j as f64, k as f64]);
+                        let x = rigid.apply_inverse(&y);
+                        let s = v.sample(v.index_of(&x));
+                        let n = v.index(i, j, k);
+                        out.data[n] = if binary { (s > 0.5) as u8 as f32 } else { s };
+                    }
+                }
+            }
+            out
+        };
+        self.image = moved(&self.image, false);
+        self.ventricles = moved(&self.ventricles, true);
+        self.brain = moved(&self.brain, true);
+        let disp = &mut self.displacement;
+        let mut moved_disp = vec![0f32; 3 * nvox];
+        for c in 0..3 {
+            let comp = self
+                .image
+                .with_data((0..nvox).map(|n| disp[3 * n + c]).collect());
+            let m = moved(&comp, false);
+            for n in 0..nvox {
+                moved_disp[3 * n + c] = m.data[n];
+            }
+        }
+        for n in 0..nvox {
+            let v = rigid.matrix
+                * Vector3::new(
+                    moved_disp[3 * n] as f64,
+                    moved_disp[3 * n + 1] as f64,
+                    moved_disp[3 * n + 2] as f64,
+                );
+            disp[3 * n..3 * n + 3].copy_from_slice(&[v.x as f32, v.y as f32, v.z as f32]);
+        }
+    }
+}
+
+/// A random rigid motion about `centre`: a rotation up to `rigid_deg` (about the image plane's
+/// normal in 2D) and a shift up to `rigid_mm` per axis (in the image plane in 2D).
+fn random_rigid(
+    rng: &mut impl Rng,
+    p: &PhantomParams,
+    image: &Volume,
+    centre: Vector3<f64>,
+) -> Transform {
+    let is_2d = image.is_2d();
+    let ang = rng.gen_range(-1.0..=1.0) * p.rigid_deg.to_radians();
+    let axis = if is_2d {
+        Vector3::z()
+    } else {
+        let v = Vector3::new(
+            rng.gen_range(-1.0..1.0),
+            rng.gen_range(-1.0..1.0),
+            rng.gen_range(-1.0..1.0),
+        );
+        if v.norm() < 1e-6 {
+            Vector3::z()
+        } else {
+            v
+        }
+    };
+    // In 2D the rotation is about the image plane's normal.
+    let axis = if is_2d { image.direction * axis } else { axis };
+    let rot = Rotation3::from_axis_angle(&Unit::new_normalize(axis), ang);
+    let mut shift = Vector3::new(
+        rng.gen_range(-1.0..=1.0) * p.rigid_mm,
+        rng.gen_range(-1.0..=1.0) * p.rigid_mm,
+        rng.gen_range(-1.0..=1.0) * p.rigid_mm,
+    );
+    if is_2d {
+        // Keep the shift in the image plane.
+        let nz = image.direction.column(2).into_owned();
+        shift -= nz * nz.dot(&shift);
+    }
+    Transform {
+        matrix: *rot.matrix(),
+        center: centre,
+        translation: shift,
+    }
+}
+
+/// Adds Gaussian (CT) or Rician (MR) noise to the values.
+fn add_noise(data: &mut [f32], noise: Noise, rng: &mut impl Rng) {
+    match noise {
+        Noise::None => {}
+        Noise::Ct(s) | Noise::Mr(s) => {
+            let rician = matches!(noise, Noise::Mr(_));
+            for v in data.iter_mut() {
+                let (n1, n2) = gauss_pair(rng);
+                let x = *v as f64;
+                let y = if rician {
+                    ((x + s * n1).powi(2) + (s * n2).powi(2)).sqrt()
+                } else {
+                    x + s * n1
+                };
+                *v = y as f32;
+            }
+        }
+    }
 }
 
 /// The image with the voxels of `mask` replaced, layer by layer from the outside in, by the

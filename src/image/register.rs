@@ -15,8 +15,9 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
 
+use super::ImageError;
 use super::Volume;
-use crate::{Error, Result};
+use crate::Result;
 
 /// A map of world points `x -> matrix (x - center) + center + translation`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -478,9 +479,7 @@ impl Level {
 /// Registers `moving` to `fixed` (both 2D or both 3D): see the module notes.
 pub fn register(fixed: &Volume, moving: &Volume, p: &RegisterParams) -> Result<Registration> {
     if fixed.is_2d() != moving.is_2d() {
-        return Err(Error::BadInput(
-            "cannot register a 2D image with a 3D volume".into(),
-        ));
+        return Err(ImageError::RegisterDimensions.into());
     }
     let is_2d = fixed.is_2d();
     let center = fixed.world([
@@ -557,9 +556,7 @@ pub fn register(fixed: &Volume, moving: &Volume, p: &RegisterParams) -> Result<R
     let transform = frame.transform(&state);
     let (mse_after, overlap) = finest_level.cost(&transform);
     if overlap == 0 {
-        return Err(Error::Failed(
-            "registration lost all overlap between the images".into(),
-        ));
+        return Err(ImageError::LostOverlap.into());
     }
     Ok(Registration {
         transform,

@@ -5,8 +5,9 @@
 //! A mask is a [`Volume`] of the image's geometry whose values are 1 inside and 0 outside.
 
 use super::filter::mean_filter;
+use super::ImageError;
 use super::Volume;
-use crate::{Error, Result};
+use crate::Result;
 
 /// Which side of the threshold is inside.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -35,11 +36,7 @@ impl Connectivity {
         match (n, is_2d) {
             (4, true) | (6, false) => Ok(Connectivity::Face),
             (8, true) | (26, false) => Ok(Connectivity::Full),
-            _ => Err(Error::BadInput(format!(
-                "connectivity {n} is not valid in {}: use {}",
-                if is_2d { "2D" } else { "3D" },
-                if is_2d { "4 or 8" } else { "6 or 26" }
-            ))),
+            _ => Err(ImageError::Connectivity { n, is_2d }.into()),
         }
     }
 
@@ -72,9 +69,7 @@ impl Connectivity {
 pub fn threshold(vol: &Volume, t: f64, side: Side) -> Result<Volume> {
     let (lo, hi) = min_max(vol)?;
     if !(t.is_finite() && t >= lo && t <= hi) {
-        return Err(Error::BadInput(format!(
-            "threshold {t} is outside the intensity range [{lo}, {hi}] of the image"
-        )));
+        return Err(ImageError::ThresholdOutOfRange { t, lo, hi }.into());
     }
     let data: Vec<f32> = vol
         .data
@@ -89,10 +84,12 @@ pub fn threshold(vol: &Volume, t: f64, side: Side) -> Result<Volume> {
         .collect();
     let count = data.iter().filter(|&&v| v > 0.0).count();
     if count == 0 || count == data.len() {
-        return Err(Error::BadInput(format!(
-            "threshold {t} ({side:?}) gives {} segmentation: the mask must be neither empty nor the whole image",
-            if count == 0 { "an empty" } else { "an all-foreground" }
-        )));
+        return Err(ImageError::ThresholdMask {
+            t,
+            side,
+            empty: count == 0,
+        }
+        .into());
     }
     Ok(vol.with_data(data))
 }
@@ -107,7 +104,7 @@ fn min_max(vol: &Volume) -> Result<(f64, f64)> {
         }
     }
     if lo > hi {
-        return Err(Error::BadInput("image has no finite values".into()));
+        return Err(ImageError::NoFiniteValues.into());
     }
     Ok((lo, hi))
 }
@@ -118,9 +115,7 @@ fn min_max(vol: &Volume) -> Result<(f64, f64)> {
 pub fn otsu(vol: &Volume) -> Result<f64> {
     let (lo, hi) = min_max(vol)?;
     if hi <= lo {
-        return Err(Error::BadInput(format!(
-            "image is constant ({lo}): Otsu's threshold is undefined"
-        )));
+        return Err(ImageError::ConstantImage { value: lo }.into());
     }
     const BINS: usize = 256;
     let width = (hi - lo) / BINS as f64;
@@ -231,17 +226,15 @@ pub fn select_seeded(mask: &Volume, comps: &Components, seeds: &[[usize; 3]]) ->
     let mut keep = vec![false; comps.sizes.len() + 1];
     for s in seeds {
         if s[0] >= mask.dims[0] || s[1] >= mask.dims[1] || s[2] >= mask.dims[2] {
-            return Err(Error::BadInput(format!(
-                "seed {},{},{} is outside the image ({}x{}x{} voxels)",
-                s[0], s[1], s[2], mask.dims[0], mask.dims[1], mask.dims[2]
-            )));
+            return Err(ImageError::SeedOutside {
+                seed: *s,
+                dims: mask.dims,
+            }
+            .into());
         }
         let l = comps.labels[mask.index(s[0], s[1], s[2])];
         if l == 0 {
-            return Err(Error::BadInput(format!(
-                "seed {},{},{} is not inside the segmented region (check the threshold and --above)",
-                s[0], s[1], s[2]
-            )));
+            return Err(ImageError::SeedNotInside { seed: *s }.into());
         }
         keep[l as usize] = true;
     }
@@ -261,10 +254,10 @@ pub fn select_largest_inner(mask: &Volume, comps: &Components, n: usize) -> Resu
         .filter(|&c| !comps.touches_border[c])
         .collect();
     if order.is_empty() {
-        return Err(Error::BadInput(format!(
-            "every one of the {} segmented components touches the image border: give --seed or check the threshold",
-            comps.sizes.len()
-        )));
+        return Err(ImageError::AllTouchBorder {
+            components: comps.sizes.len(),
+        }
+        .into());
     }
     order.sort_by(|&a, &b| comps.sizes[b].cmp(&comps.sizes[a]).then(a.cmp(&b)));
     let mut keep = vec![false; comps.sizes.len() + 1];
@@ -285,7 +278,7 @@ pub fn largest_component(mask: &Volume, conn: Connectivity) -> Result<Volume> {
     let comps = components(mask, conn);
     let best = (0..comps.sizes.len())
         .max_by(|&a, &b| comps.sizes[a].cmp(&comps.sizes[b]).then(b.cmp(&a)))
-        .ok_or_else(|| Error::BadInput("the mask is empty".into()))?;
+        .ok_or(ImageError::EmptyMask)?;
     let l = best as u32 + 1;
     Ok(mask.with_data(
         comps
