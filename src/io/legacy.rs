@@ -468,6 +468,67 @@ fn count(words: &[&str], k: usize, what: &str) -> Result<usize, String> {
 }
 
 fn parse(bytes: &[u8]) -> Result<Legacy, String> {
+    let (mut c, dataset) = parse_header(bytes)?;
+    let mut f = Legacy {
+        dataset,
+        points: Vec::new(),
+        cells: None,
+        types: Vec::new(),
+        polys: None,
+        lines: None,
+        n_verts: 0,
+        n_strips: 0,
+        fixed: None,
+        boundary_id: None,
+        region: None,
+    };
+    // The attribute section (POINT_DATA or CELL_DATA) and its number of tuples.
+    let mut section: Option<(&'static str, usize)> = None;
+    while let Some(words) = c.line()? {
+        let kw = words[0];
+        let in_section = || section.ok_or_else(|| format!("{kw} before POINT_DATA or CELL_DATA"));
+        match kw {
+            "POINTS" => {
+                let n = count(&words, 1, "number of points")?;
+                let ty = Scalar::parse(words.get(2).ok_or("POINTS: missing the type")?)?;
+                let v = c.reals(3 * n, ty, "point coordinates")?;
+                f.points = v.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect();
+            }
+            "CELLS" | "POLYGONS" | "LINES" | "VERTICES" | "TRIANGLE_STRIPS" => {
+                let n = count(&words, 1, "number of cells")?;
+                let size = count(&words, 2, "list size")?;
+                let list = c.cell_list(kw, n, size)?;
+                match kw {
+                    "CELLS" => f.cells = Some(list),
+                    "POLYGONS" => f.polys = Some(list),
+                    "LINES" => f.lines = Some(list),
+                    "VERTICES" => f.n_verts = list.1.len(),
+                    _ => f.n_strips = list.1.len(),
+                }
+            }
+            "CELL_TYPES" => {
+                let n = count(&words, 1, "number of cell types")?;
+                f.types = c
+                    .ints(n, Scalar::I32, "cell types")?
+                    .into_iter()
+                    .map(|t| u8::try_from(t).map_err(|_| format!("unknown cell type {t}")))
+                    .collect::<Result<_, _>>()?;
+            }
+            "POINT_DATA" | "CELL_DATA" => {
+                let n = count(&words, 1, "number of values")?;
+                section = Some((if kw == "POINT_DATA" { "point" } else { "cell" }, n));
+            }
+            "SCALARS" => parse_scalars(&mut c, &mut f, &words, in_section()?)?,
+            "FIELD" => skip_field(&mut c, &words)?,
+            "METADATA" => c.skip_metadata()?,
+            _ => skip_attribute(&mut c, &words, in_section)?,
+        }
+    }
+    Ok(f)
+}
+
+/// The header, title, format and dataset lines: a cursor after them, set to ASCII or binary.
+fn parse_header(bytes: &[u8]) -> Result<(Cursor<'_>, Dataset), String> {
     let mut c = Cursor {
         b: bytes,
         pos: 0,
@@ -507,141 +568,110 @@ fn parse(bytes: &[u8]) -> Result<Legacy, String> {
         }
         _ => return Err("expected 'DATASET UNSTRUCTURED_GRID' or 'DATASET POLYDATA'".into()),
     };
-    let mut f = Legacy {
-        dataset,
-        points: Vec::new(),
-        cells: None,
-        types: Vec::new(),
-        polys: None,
-        lines: None,
-        n_verts: 0,
-        n_strips: 0,
-        fixed: None,
-        boundary_id: None,
-        region: None,
+    Ok((c, dataset))
+}
+
+/// A `SCALARS name type [ncomp]` block of the attribute section `(sec, n)`: `fixed`,
+/// `boundary_id` (point) and `region` (cell) are kept, others read and dropped.
+fn parse_scalars(
+    c: &mut Cursor,
+    f: &mut Legacy,
+    words: &[&str],
+    (sec, n): (&str, usize),
+) -> Result<(), String> {
+    let name = *words.get(1).ok_or("SCALARS: missing the name")?;
+    let ty = Scalar::parse(words.get(2).ok_or("SCALARS: missing the type")?)?;
+    let ncomp = match words.get(3) {
+        Some(k) => k
+            .parse::<usize>()
+            .map_err(|_| format!("bad SCALARS line for '{name}'"))?,
+        None => 1,
     };
-    // The attribute section (POINT_DATA or CELL_DATA) and its number of tuples.
-    let mut section: Option<(&str, usize)> = None;
-    while let Some(words) = c.line()? {
-        let kw = words[0];
-        let in_section = || section.ok_or_else(|| format!("{kw} before POINT_DATA or CELL_DATA"));
-        match kw {
-            "POINTS" => {
-                let n = count(&words, 1, "number of points")?;
-                let ty = Scalar::parse(words.get(2).ok_or("POINTS: missing the type")?)?;
-                let v = c.reals(3 * n, ty, "point coordinates")?;
-                f.points = v.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect();
-            }
-            "CELLS" | "POLYGONS" | "LINES" | "VERTICES" | "TRIANGLE_STRIPS" => {
-                let n = count(&words, 1, "number of cells")?;
-                let size = count(&words, 2, "list size")?;
-                let list = c.cell_list(kw, n, size)?;
-                match kw {
-                    "CELLS" => f.cells = Some(list),
-                    "POLYGONS" => f.polys = Some(list),
-                    "LINES" => f.lines = Some(list),
-                    "VERTICES" => f.n_verts = list.1.len(),
-                    _ => f.n_strips = list.1.len(),
-                }
-            }
-            "CELL_TYPES" => {
-                let n = count(&words, 1, "number of cell types")?;
-                f.types = c
-                    .ints(n, Scalar::I32, "cell types")?
-                    .into_iter()
-                    .map(|t| u8::try_from(t).map_err(|_| format!("unknown cell type {t}")))
-                    .collect::<Result<_, _>>()?;
-            }
-            "POINT_DATA" | "CELL_DATA" => {
-                let n = count(&words, 1, "number of values")?;
-                section = Some((if kw == "POINT_DATA" { "point" } else { "cell" }, n));
-            }
-            "SCALARS" => {
-                let (sec, n) = in_section()?;
-                let name = *words.get(1).ok_or("SCALARS: missing the name")?;
-                let ty = Scalar::parse(words.get(2).ok_or("SCALARS: missing the type")?)?;
-                let ncomp = match words.get(3) {
-                    Some(k) => k
-                        .parse::<usize>()
-                        .map_err(|_| format!("bad SCALARS line for '{name}'"))?,
-                    None => 1,
-                };
-                match c.line()?.as_deref() {
-                    Some(["LOOKUP_TABLE", _]) => {}
-                    _ => return Err(format!("expected LOOKUP_TABLE after SCALARS {name}")),
-                }
-                let v = c.reals(n * ncomp, ty, &format!("a value of '{name}'"))?;
-                match (sec, name, ncomp) {
-                    ("point", "fixed", 1) => f.fixed = Some(v),
-                    ("point", "boundary_id", 1) => f.boundary_id = Some(v),
-                    ("cell", "region", 1) => f.region = Some(v),
-                    _ => {}
-                }
-            }
-            "VECTORS" | "NORMALS" | "TENSORS" | "TENSORS6" => {
-                let (_, n) = in_section()?;
-                let ty = Scalar::parse(
-                    words
-                        .get(2)
-                        .ok_or_else(|| format!("{kw}: missing the type"))?,
-                )?;
-                let k = match kw {
-                    "TENSORS" => 9,
-                    "TENSORS6" => 6,
-                    _ => 3,
-                };
-                c.skip(n * k, ty, kw)?;
-            }
-            "TEXTURE_COORDINATES" => {
-                let (_, n) = in_section()?;
-                let dim = count(&words, 2, "dimension")?;
-                let ty = Scalar::parse(
-                    words
-                        .get(3)
-                        .ok_or("TEXTURE_COORDINATES: missing the type")?,
-                )?;
-                c.skip(n * dim, ty, kw)?;
-            }
-            "COLOR_SCALARS" => {
-                let (_, n) = in_section()?;
-                let k = count(&words, 2, "number of components")?;
-                let ty = if c.binary { Scalar::U8 } else { Scalar::F32 };
-                c.skip(n * k, ty, kw)?;
-            }
-            "LOOKUP_TABLE" => {
-                let n = count(&words, 2, "table size")?;
-                let ty = if c.binary { Scalar::U8 } else { Scalar::F32 };
-                c.skip(4 * n, ty, kw)?;
-            }
-            "FIELD" => {
-                let arrays = count(&words, 2, "number of arrays")?;
-                for _ in 0..arrays {
-                    let a = c.line()?.ok_or("file ends early, expected a FIELD array")?;
-                    if a.first() == Some(&"NULL_ARRAY") {
-                        continue;
-                    }
-                    let k = count(&a, 1, "number of components")?;
-                    let n = count(&a, 2, "number of tuples")?;
-                    let ty = Scalar::parse(a.get(3).ok_or("FIELD array: missing the type")?)?;
-                    c.skip(n * k, ty, a[0])?;
-                    // Version 5.x may follow each array with a METADATA block.
-                    c.skip_space();
-                    if c.b[c.pos..].starts_with(b"METADATA") {
-                        c.raw_line()?;
-                        c.skip_metadata()?;
-                    }
-                }
-            }
-            "METADATA" => c.skip_metadata()?,
-            other => {
-                return Err(format!(
-                    "unsupported legacy VTK keyword '{}'",
-                    other.chars().take(40).collect::<String>()
-                ))
-            }
+    match c.line()?.as_deref() {
+        Some(["LOOKUP_TABLE", _]) => {}
+        _ => return Err(format!("expected LOOKUP_TABLE after SCALARS {name}")),
+    }
+    let v = c.reals(n * ncomp, ty, &format!("a value of '{name}'"))?;
+    match (sec, name, ncomp) {
+        ("point", "fixed", 1) => f.fixed = Some(v),
+        ("point", "boundary_id", 1) => f.boundary_id = Some(v),
+        ("cell", "region", 1) => f.region = Some(v),
+        _ => {}
+    }
+    Ok(())
+}
+
+/// A `FIELD name count` block, skipped array by array.
+fn skip_field(c: &mut Cursor, words: &[&str]) -> Result<(), String> {
+    let arrays = count(words, 2, "number of arrays")?;
+    for _ in 0..arrays {
+        let a = c.line()?.ok_or("file ends early, expected a FIELD array")?;
+        if a.first() == Some(&"NULL_ARRAY") {
+            continue;
+        }
+        let k = count(&a, 1, "number of components")?;
+        let n = count(&a, 2, "number of tuples")?;
+        let ty = Scalar::parse(a.get(3).ok_or("FIELD array: missing the type")?)?;
+        c.skip(n * k, ty, a[0])?;
+        // Version 5.x may follow each array with a METADATA block.
+        c.skip_space();
+        if c.b[c.pos..].starts_with(b"METADATA") {
+            c.raw_line()?;
+            c.skip_metadata()?;
         }
     }
-    Ok(f)
+    Ok(())
+}
+
+/// The attribute blocks ventrack does not read (vectors, normals, tensors, texture
+/// coordinates, colours, lookup tables), skipped; any other keyword is an error.
+fn skip_attribute(
+    c: &mut Cursor,
+    words: &[&str],
+    in_section: impl Fn() -> Result<(&'static str, usize), String>,
+) -> Result<(), String> {
+    let kw = words[0];
+    match kw {
+        "VECTORS" | "NORMALS" | "TENSORS" | "TENSORS6" => {
+            let (_, n) = in_section()?;
+            let ty = Scalar::parse(
+                words
+                    .get(2)
+                    .ok_or_else(|| format!("{kw}: missing the type"))?,
+            )?;
+            let k = match kw {
+                "TENSORS" => 9,
+                "TENSORS6" => 6,
+                _ => 3,
+            };
+            c.skip(n * k, ty, kw)
+        }
+        "TEXTURE_COORDINATES" => {
+            let (_, n) = in_section()?;
+            let dim = count(words, 2, "dimension")?;
+            let ty = Scalar::parse(
+                words
+                    .get(3)
+                    .ok_or("TEXTURE_COORDINATES: missing the type")?,
+            )?;
+            c.skip(n * dim, ty, kw)
+        }
+        "COLOR_SCALARS" => {
+            let (_, n) = in_section()?;
+            let k = count(words, 2, "number of components")?;
+            let ty = if c.binary { Scalar::U8 } else { Scalar::F32 };
+            c.skip(n * k, ty, kw)
+        }
+        "LOOKUP_TABLE" => {
+            let n = count(words, 2, "table size")?;
+            let ty = if c.binary { Scalar::U8 } else { Scalar::F32 };
+            c.skip(4 * n, ty, kw)
+        }
+        other => Err(format!(
+            "unsupported legacy VTK keyword '{}'",
+            other.chars().take(40).collect::<String>()
+        )),
+    }
 }
 
 /// Writes a legacy ASCII VTK unstructured grid with point scalars `fixed` (1 = prescribed) and

@@ -103,7 +103,7 @@ impl XmlFile {
     }
 }
 
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Default)]
 struct Encoding {
     header64: bool,
     big_endian: bool,
@@ -148,18 +148,7 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<XmlFile, String> {
     let text = std::str::from_utf8(xml_part)
         .map_err(|_| "not a VTK XML file (the XML part is not UTF-8 text)".to_string())?;
     let mut reader = quick_xml::Reader::from_str(text);
-    let mut file = XmlFile::default();
-    let mut enc = Encoding {
-        header64: false,
-        big_endian: false,
-        zlib: false,
-    };
-    let mut seen_root = false;
-    let mut closed_root = false;
-    let mut pieces = 0;
-    let mut stack: Vec<String> = Vec::new();
-    let mut pending: Option<Pending> = None;
-    let mut deferred: Vec<Pending> = Vec::new();
+    let mut p = Parser::default();
     loop {
         let ev = reader.read_event().map_err(|e| {
             let at = reader.buffer_position() as usize;
@@ -170,131 +159,182 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<XmlFile, String> {
             }
         })?;
         match ev {
-            Event::Start(ref e) | Event::Empty(ref e) => {
-                let is_empty = matches!(ev, Event::Empty(_));
-                let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
-                let a = attrs(e)?;
-                if !seen_root {
-                    if name != "VTKFile" {
-                        return Err(format!("not a VTK XML file (root element <{name}>)"));
-                    }
-                    seen_root = true;
-                    file.kind = a.get("type").cloned().unwrap_or_default();
-                    enc.big_endian = match a.get("byte_order").map(String::as_str) {
-                        None | Some("LittleEndian") => false,
-                        Some("BigEndian") => true,
-                        Some(o) => return Err(format!("unknown byte_order \"{o}\"")),
-                    };
-                    enc.header64 = match a.get("header_type").map(String::as_str) {
-                        None | Some("UInt32") => false,
-                        Some("UInt64") => true,
-                        Some(h) => return Err(format!("unsupported header_type \"{h}\"")),
-                    };
-                    enc.zlib = match a.get("compressor").map(String::as_str) {
-                        None | Some("") => false,
-                        Some("vtkZLibDataCompressor") => true,
-                        Some(c) => {
-                            return Err(format!(
-                            "unsupported compressor \"{c}\" (only vtkZLibDataCompressor is read)"
-                        ))
-                        }
-                    };
-                } else if name == "Piece" {
-                    pieces += 1;
-                    if pieces > 1 {
-                        return Err("files with several pieces are not supported".into());
-                    }
-                    file.piece = a;
-                } else if name == file.kind {
-                    file.dataset = a;
-                } else if name == "PointData" {
-                    file.point_data = a;
-                } else if name == "DataArray" {
-                    let section = stack.last().cloned().unwrap_or_default();
-                    let ncomp = match a.get("NumberOfComponents") {
-                        None => 1,
-                        Some(s) => s.trim().parse().ok().filter(|&n| n > 0).ok_or_else(|| {
-                            format!("DataArray NumberOfComponents=\"{s}\" is not a positive count")
-                        })?,
-                    };
-                    let format = a.get("format").cloned().unwrap_or_else(|| "ascii".into());
-                    let offset =
-                        match a.get("offset") {
-                            None => None,
-                            Some(s) => Some(s.trim().parse().map_err(|_| {
-                                format!("DataArray offset=\"{s}\" is not a number")
-                            })?),
-                        };
-                    let p = Pending {
-                        section,
-                        name: a.get("Name").cloned().unwrap_or_default(),
-                        ty: a
-                            .get("type")
-                            .cloned()
-                            .ok_or("a DataArray has no type attribute")?,
-                        ncomp,
-                        format,
-                        offset,
-                        text: Vec::new(),
-                    };
-                    if is_empty {
-                        finish_array(p, enc, &mut file, &mut deferred)?;
-                    } else {
-                        pending = Some(p);
-                    }
-                }
-                if !is_empty {
-                    stack.push(name);
-                }
-            }
-            // Only text directly inside a DataArray is data (VTK nests <InformationKey>s there).
-            Event::Text(t) if stack.last().is_some_and(|n| n == "DataArray") => {
-                if let Some(p) = pending.as_mut() {
-                    p.text.extend_from_slice(&t);
-                }
-            }
-            Event::CData(t) if stack.last().is_some_and(|n| n == "DataArray") => {
-                if let Some(p) = pending.as_mut() {
-                    p.text.extend_from_slice(&t);
-                }
-            }
-            Event::End(e) => {
-                let name = e.name();
-                if name.as_ref() == b"DataArray" {
-                    if let Some(p) = pending.take() {
-                        finish_array(p, enc, &mut file, &mut deferred)?;
-                    }
-                }
-                if name.as_ref() == b"VTKFile" {
-                    closed_root = true;
-                }
-                stack.pop();
-            }
+            Event::Start(ref e) => p.start(e, false)?,
+            Event::Empty(ref e) => p.start(e, true)?,
+            Event::Text(t) => p.text(&t),
+            Event::CData(t) => p.text(&t),
+            Event::End(e) => p.end(e.name().as_ref())?,
             Event::Eof => break,
             _ => {}
         }
     }
-    if !seen_root {
-        return Err("not a VTK XML file (no <VTKFile> element)".into());
-    }
-    if pieces == 0 {
-        return Err("the file has no <Piece>".into());
-    }
-    match appended {
-        None => {
-            if !closed_root {
-                return Err("file ends early (truncated: no closing </VTKFile>)".into());
+    p.finish(appended)
+}
+
+/// The state of [`parse`] between XML events.
+#[derive(Default)]
+struct Parser {
+    file: XmlFile,
+    enc: Encoding,
+    seen_root: bool,
+    closed_root: bool,
+    pieces: usize,
+    /// The names of the open elements.
+    stack: Vec<String>,
+    /// The `DataArray` being read.
+    pending: Option<Pending>,
+    /// Arrays whose data is in the `<AppendedData>` block.
+    deferred: Vec<Pending>,
+}
+
+impl Parser {
+    /// An opening (or empty) element.
+    fn start(&mut self, e: &BytesStart, is_empty: bool) -> Result<(), String> {
+        let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
+        let a = attrs(e)?;
+        if !self.seen_root {
+            if name != "VTKFile" {
+                return Err(format!("not a VTK XML file (root element <{name}>)"));
             }
-            if let Some(p) = deferred.first() {
-                return Err(format!(
-                    "array '{}' is in appended format but the file has no <AppendedData>",
-                    p.name
-                ));
+            self.seen_root = true;
+            self.file.kind = a.get("type").cloned().unwrap_or_default();
+            self.enc = Encoding::of_root(&a)?;
+        } else if name == "Piece" {
+            self.pieces += 1;
+            if self.pieces > 1 {
+                return Err("files with several pieces are not supported".into());
+            }
+            self.file.piece = a;
+        } else if name == self.file.kind {
+            self.file.dataset = a;
+        } else if name == "PointData" {
+            self.file.point_data = a;
+        } else if name == "DataArray" {
+            let section = self.stack.last().cloned().unwrap_or_default();
+            let p = Pending::of_attributes(section, &a)?;
+            if is_empty {
+                finish_array(p, self.enc, &mut self.file, &mut self.deferred)?;
+            } else {
+                self.pending = Some(p);
             }
         }
-        Some(app) => read_appended(app, deferred, enc, &mut file)?,
+        if !is_empty {
+            self.stack.push(name);
+        }
+        Ok(())
     }
-    Ok(file)
+
+    /// Text or CDATA: data only directly inside a `DataArray` (VTK nests `<InformationKey>`s
+    /// there).
+    fn text(&mut self, t: &[u8]) {
+        if self.stack.last().is_some_and(|n| n == "DataArray") {
+            if let Some(p) = self.pending.as_mut() {
+                p.text.extend_from_slice(t);
+            }
+        }
+    }
+
+    /// A closing element.
+    fn end(&mut self, name: &[u8]) -> Result<(), String> {
+        if name == b"DataArray" {
+            if let Some(p) = self.pending.take() {
+                finish_array(p, self.enc, &mut self.file, &mut self.deferred)?;
+            }
+        }
+        if name == b"VTKFile" {
+            self.closed_root = true;
+        }
+        self.stack.pop();
+        Ok(())
+    }
+
+    /// After the last event: the checks of the whole file and the appended arrays.
+    fn finish(mut self, appended: Option<&[u8]>) -> Result<XmlFile, String> {
+        if !self.seen_root {
+            return Err("not a VTK XML file (no <VTKFile> element)".into());
+        }
+        if self.pieces == 0 {
+            return Err("the file has no <Piece>".into());
+        }
+        match appended {
+            None => {
+                if !self.closed_root {
+                    return Err("file ends early (truncated: no closing </VTKFile>)".into());
+                }
+                if let Some(p) = self.deferred.first() {
+                    return Err(format!(
+                        "array '{}' is in appended format but the file has no <AppendedData>",
+                        p.name
+                    ));
+                }
+            }
+            Some(app) => read_appended(app, self.deferred, self.enc, &mut self.file)?,
+        }
+        Ok(self.file)
+    }
+}
+
+impl Encoding {
+    /// The encoding the `VTKFile` element's attributes announce.
+    fn of_root(a: &HashMap<String, String>) -> Result<Encoding, String> {
+        let big_endian = match a.get("byte_order").map(String::as_str) {
+            None | Some("LittleEndian") => false,
+            Some("BigEndian") => true,
+            Some(o) => return Err(format!("unknown byte_order \"{o}\"")),
+        };
+        let header64 = match a.get("header_type").map(String::as_str) {
+            None | Some("UInt32") => false,
+            Some("UInt64") => true,
+            Some(h) => return Err(format!("unsupported header_type \"{h}\"")),
+        };
+        let zlib = match a.get("compressor").map(String::as_str) {
+            None | Some("") => false,
+            Some("vtkZLibDataCompressor") => true,
+            Some(c) => {
+                return Err(format!(
+                    "unsupported compressor \"{c}\" (only vtkZLibDataCompressor is read)"
+                ))
+            }
+        };
+        Ok(Encoding {
+            header64,
+            big_endian,
+            zlib,
+        })
+    }
+}
+
+impl Pending {
+    /// A `DataArray` of `section` from its attributes, before its data.
+    fn of_attributes(section: String, a: &HashMap<String, String>) -> Result<Pending, String> {
+        let ncomp = match a.get("NumberOfComponents") {
+            None => 1,
+            Some(s) => s.trim().parse().ok().filter(|&n| n > 0).ok_or_else(|| {
+                format!("DataArray NumberOfComponents=\"{s}\" is not a positive count")
+            })?,
+        };
+        let format = a.get("format").cloned().unwrap_or_else(|| "ascii".into());
+        let offset = match a.get("offset") {
+            None => None,
+            Some(s) => Some(
+                s.trim()
+                    .parse()
+                    .map_err(|_| format!("DataArray offset=\"{s}\" is not a number"))?,
+            ),
+        };
+        Ok(Pending {
+            section,
+            name: a.get("Name").cloned().unwrap_or_default(),
+            ty: a
+                .get("type")
+                .cloned()
+                .ok_or("a DataArray has no type attribute")?,
+            ncomp,
+            format,
+            offset,
+            text: Vec::new(),
+        })
+    }
 }
 
 fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
