@@ -4,6 +4,7 @@
 //! ignored. Outer boundaries run counter-clockwise and holes clockwise, as in
 //! [`Surface<2>`](crate::geometry::Surface).
 
+use super::{write_atomic, FormatError};
 use crate::geometry::{Point, Surface};
 use crate::{Error, Result};
 use std::path::Path;
@@ -21,36 +22,28 @@ pub fn parse_polyline_csv(text: &str, path: &Path) -> Result<Surface<2>> {
         let fields: Vec<&str> = line.split(',').map(str::trim).collect();
         if !header {
             if fields != ["loop", "x", "y"] {
-                return Err(Error::bad_file(
-                    path,
-                    format!(
-                        "line {}: expected the header 'loop,x,y', found '{line}'",
-                        i + 1
-                    ),
-                ));
+                return Err(FormatError::CsvHeader {
+                    line: i + 1,
+                    found: line.to_string(),
+                }
+                .in_file(path));
             }
             header = true;
             continue;
         }
         if fields.len() != 3 {
-            return Err(Error::bad_file(
-                path,
-                format!(
-                    "line {}: expected 3 fields (loop,x,y), found {}",
-                    i + 1,
-                    fields.len()
-                ),
-            ));
+            return Err(FormatError::CsvFields {
+                line: i + 1,
+                found: fields.len(),
+            }
+            .in_file(path));
         }
         let label: i64 = fields[0].parse().map_err(|_| {
-            Error::bad_file(
-                path,
-                format!(
-                    "line {}: loop label '{}' is not an integer",
-                    i + 1,
-                    fields[0]
-                ),
-            )
+            FormatError::CsvLabel {
+                line: i + 1,
+                label: fields[0].to_string(),
+            }
+            .in_file(path)
         })?;
         let mut xy = [0.0; 2];
         for k in 0..2 {
@@ -59,21 +52,16 @@ pub fn parse_polyline_csv(text: &str, path: &Path) -> Result<Surface<2>> {
                 .ok()
                 .filter(|v| v.is_finite())
                 .ok_or_else(|| {
-                    Error::bad_file(
-                        path,
-                        format!("line {}: '{}' is not a finite number", i + 1, fields[k + 1]),
-                    )
+                    FormatError::CsvNumber {
+                        line: i + 1,
+                        text: fields[k + 1].to_string(),
+                    }
+                    .in_file(path)
                 })?;
         }
         if labels.last() != Some(&label) {
             if labels.contains(&label) {
-                return Err(Error::bad_file(
-                    path,
-                    format!(
-                        "line {}: the rows of loop {label} are not consecutive",
-                        i + 1
-                    ),
-                ));
+                return Err(FormatError::CsvLoopSplit { line: i + 1, label }.in_file(path));
             }
             labels.push(label);
             loops.push(Vec::new());
@@ -85,24 +73,18 @@ pub fn parse_polyline_csv(text: &str, path: &Path) -> Result<Surface<2>> {
             .push(Point::<2>::new(xy[0], xy[1]));
     }
     if !header {
-        return Err(Error::bad_file(
-            path,
-            "empty file: expected the header 'loop,x,y'",
-        ));
+        return Err(FormatError::CsvEmpty.in_file(path));
     }
     if loops.is_empty() {
-        return Err(Error::bad_file(path, "no boundary points"));
+        return Err(FormatError::CsvNoPoints.in_file(path));
     }
     for (k, l) in loops.iter().enumerate() {
         if l.len() < 3 {
-            return Err(Error::bad_file(
-                path,
-                format!(
-                    "loop {} has {} points (at least 3 needed)",
-                    labels[k],
-                    l.len()
-                ),
-            ));
+            return Err(FormatError::CsvShortLoop {
+                label: labels[k],
+                points: l.len(),
+            }
+            .in_file(path));
         }
     }
     Surface::from_loops(&loops).map_err(|e| Error::bad_file(path, e.to_string()))
@@ -127,13 +109,10 @@ pub fn polyline_csv(surface: &Surface<2>) -> Option<String> {
     Some(s)
 }
 
-/// Writes the loops of a 2D surface as polyline CSV (to a temporary name, then renamed).
+/// Writes the loops of a 2D surface as polyline CSV (through [`write_atomic`]).
 pub fn write_polyline_csv(path: &Path, surface: &Surface<2>) -> Result<()> {
-    let text = polyline_csv(surface)
-        .ok_or_else(|| Error::BadInput("the surface is not made of closed loops".into()))?;
-    let tmp = path.with_extension("csv.tmp");
-    std::fs::write(&tmp, text).map_err(|e| Error::io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+    let text = polyline_csv(surface).ok_or(FormatError::NotLoops)?;
+    write_atomic(path, |w| w.write_all(text.as_bytes()))
 }
 
 #[cfg(test)]

@@ -1,6 +1,7 @@
 //! Point tables: CSV files `id,x,y[,z]` with a header, one row per mesh vertex (the targets of
 //! prescribed vertices for `ventrack warp`).
 
+use super::FormatError;
 use crate::{Error, Result};
 use std::path::Path;
 
@@ -25,20 +26,14 @@ pub fn read_point_table(path: &Path) -> Result<PointTable> {
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty());
     let Some((_, header)) = lines.next() else {
-        return Err(Error::bad_file(
-            path,
-            "empty file (expected a header id,x,y[,z])",
-        ));
+        return Err(FormatError::TableEmpty.in_file(path));
     };
     let cols: Vec<String> = header.split(',').map(|c| c.trim().to_lowercase()).collect();
     if cols.first().map(String::as_str) != Some("id") || !(cols.len() == 3 || cols.len() == 4) {
-        return Err(Error::bad_file(
-            path,
-            format!(
-                "the header must be id,x,y or id,x,y,z, found '{}'",
-                header.trim()
-            ),
-        ));
+        return Err(FormatError::TableHeader {
+            found: header.trim().to_string(),
+        }
+        .in_file(path));
     }
     let dim = cols.len() - 1;
     let mut ids = Vec::new();
@@ -46,27 +41,34 @@ pub fn read_point_table(path: &Path) -> Result<PointTable> {
     for (ln, line) in lines {
         let f: Vec<&str> = line.split(',').map(str::trim).collect();
         if f.len() != dim + 1 {
-            return Err(Error::bad_file(
-                path,
-                format!("line {}: {} fields, expected {}", ln + 1, f.len(), dim + 1),
-            ));
+            return Err(FormatError::TableFields {
+                line: ln + 1,
+                found: f.len(),
+                expected: dim + 1,
+            }
+            .in_file(path));
         }
         let id: usize = f[0].parse().map_err(|_| {
-            Error::bad_file(
-                path,
-                format!("line {}: '{}' is not a vertex index", ln + 1, f[0]),
-            )
+            FormatError::TableIndex {
+                line: ln + 1,
+                text: f[0].to_string(),
+            }
+            .in_file(path)
         })?;
         ids.push(id);
         for v in &f[1..] {
             let x: f64 = v.parse().map_err(|_| {
-                Error::bad_file(path, format!("line {}: '{v}' is not a number", ln + 1))
+                FormatError::TableNumber {
+                    line: ln + 1,
+                    text: v.to_string(),
+                }
+                .in_file(path)
             })?;
             coords.push(x);
         }
     }
     if ids.is_empty() {
-        return Err(Error::bad_file(path, "no rows after the header"));
+        return Err(FormatError::TableNoRows.in_file(path));
     }
     Ok(PointTable { dim, ids, coords })
 }

@@ -3,7 +3,7 @@
 
 use super::grid::{build_mesh, RawGrid};
 use super::xml::{self, XmlFile};
-use super::{pvd::xml_escape, write_atomic, AnyMesh, Fields, ReadOptions};
+use super::{pvd::xml_escape, write_atomic, AnyMesh, Fields, FormatError, ReadOptions};
 use crate::geometry::{Dim, Dimension, Mesh};
 use crate::{Error, Result};
 use base64::Engine;
@@ -38,27 +38,39 @@ pub fn write_vtu_with<const D: usize>(
 where
     Dim<D>: Dimension<D>,
 {
-    check_fields(fields, mesh.n_points(), mesh.n_cells()).map_err(Error::BadInput)?;
+    field_lengths(fields, mesh.n_points(), mesh.n_cells())?;
     write_atomic(path, |w| write_vtu_to(w, mesh, fields, opts))
 }
 
 /// Checks that every extra array has one tuple per point or per cell.
+pub(crate) fn field_lengths(
+    fields: &Fields,
+    np: usize,
+    nc: usize,
+) -> std::result::Result<(), FormatError> {
+    for (kind, list, n) in [("point", &fields.point, np), ("cell", &fields.cell, nc)] {
+        for (name, v, ncomp) in list {
+            if *ncomp == 0 || v.len() != n * ncomp {
+                return Err(FormatError::FieldLength {
+                    kind: kind.to_string(),
+                    name: name.clone(),
+                    len: v.len(),
+                    tuples: n,
+                    components: *ncomp,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// [`field_lengths`] as a message.
 pub(crate) fn check_fields(
     fields: &Fields,
     np: usize,
     nc: usize,
 ) -> std::result::Result<(), String> {
-    for (kind, list, n) in [("point", &fields.point, np), ("cell", &fields.cell, nc)] {
-        for (name, v, ncomp) in list {
-            if *ncomp == 0 || v.len() != n * ncomp {
-                return Err(format!(
-                    "{kind} array '{name}' has {} values, expected {n} x {ncomp}",
-                    v.len()
-                ));
-            }
-        }
-    }
-    Ok(())
+    field_lengths(fields, np, nc).map_err(|e| e.to_string())
 }
 
 /// The `<VTKFile ...>` opening line.
