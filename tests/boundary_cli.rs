@@ -4,7 +4,8 @@
 
 use std::path::Path;
 
-use ventrack::image::{write_mask, Volume};
+use ventrack::image::Volume;
+use ventrack::io::write_mask;
 
 mod common;
 use common::{s, ventrack};
@@ -120,12 +121,12 @@ fn segment_chan_vese_writes_the_segmentation() {
     let img = dir.path().join("img.png");
     let mut v = ellipses([64, 64, 1], &[(30.0, 33.0, 14.0, 10.0)]);
     v.data.iter_mut().for_each(|x| *x = 40.0 + 150.0 * *x);
-    ventrack::image::write_png(&img, &v).unwrap();
+    ventrack::io::write_png(&img, &v).unwrap();
     let out = dir.path().join("cv.png");
     let (code, stdout, stderr) = ventrack(&["segment", s(&img), "--chan-vese", "--out", s(&out)]);
     assert_eq!(code, 0, "{stderr}");
     assert!(stdout.contains("Chan-Vese"), "{stdout}");
-    let m = ventrack::image::read_volume(&out, &Default::default()).unwrap();
+    let m = ventrack::io::read_volume(&out, &Default::default()).unwrap();
     let truth = ellipses([64, 64, 1], &[(30.0, 33.0, 14.0, 10.0)]);
     let agree = m
         .data

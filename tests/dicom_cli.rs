@@ -8,7 +8,7 @@ use dicom_core::{dicom_value, Tag, VR};
 use dicom_object::mem::InMemElement;
 use dicom_object::meta::FileMetaTableBuilder;
 use dicom_object::InMemDicomObject;
-use ventrack::image::{read_volume, ReadOptions};
+use ventrack::io::{read_volume, VolumeReadOptions as ReadOptions};
 
 mod common;
 use common::ventrack;
@@ -136,7 +136,7 @@ fn a_folder_mixing_dicom_and_png_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     write_slice(&dir.path().join("a.dcm"), 0);
     let png = ventrack::image::Volume::filled([2, 2, 1], 3.0);
-    ventrack::image::write_png(&dir.path().join("b.png"), &png).unwrap();
+    ventrack::io::write_png(&dir.path().join("b.png"), &png).unwrap();
     let (code, _, stderr) = ventrack(&[
         "segment",
         dir.path().to_str().unwrap(),

@@ -4,7 +4,8 @@
 use std::path::{Path, PathBuf};
 
 use ventrack::geometry::simplex_angles;
-use ventrack::image::{write_mask, Volume};
+use ventrack::image::Volume;
+use ventrack::io::write_mask;
 use ventrack::meshing::{CSF, TISSUE};
 
 mod common;
@@ -329,7 +330,7 @@ fn mesh_dispatches_a_nifti_mask_and_a_closed_obj_to_tetrahedra() {
     assert!((v - expected).abs() < 0.15 * expected, "{v} vs {expected}");
     // The same mask as VTK image data gives the same mesh.
     let vti = dir.path().join("ball.vti");
-    ventrack::image::write_vti(&vti, &vol, "mask").unwrap();
+    ventrack::io::write_vti(&vti, &vol, "mask").unwrap();
     let out_vti = dir.path().join("ball_vti.vtu");
     let (code, _, stderr) = ventrack(&["mesh", "--boundary", s(&vti), "--out", s(&out_vti)]);
     assert_eq!(code, 0, "{stderr}");

@@ -231,7 +231,7 @@ fn traces_a_mask_image() {
         }
     }
     let png = dir.path().join("mask.png");
-    ventrack::image::write_mask_png(&png, &mask).unwrap();
+    ventrack::io::write_mask_png(&png, &mask).unwrap();
     let out = dir.path().join("m.vtu");
     let o = ventrack()
         .args(["mesh", "-q", "--boundary"])
@@ -258,8 +258,7 @@ fn traces_a_mask_image() {
     );
     // An empty mask is bad input.
     let empty = dir.path().join("empty.png");
-    ventrack::image::write_mask_png(&empty, &ventrack::image::Volume::filled([8, 8, 1], 0.0))
-        .unwrap();
+    ventrack::io::write_mask_png(&empty, &ventrack::image::Volume::filled([8, 8, 1], 0.0)).unwrap();
     let o = ventrack()
         .args(["mesh", "--boundary"])
         .arg(&empty)

@@ -14,9 +14,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use super::sink::{Reached, Sink, Start, Step};
 use super::{Scan, Segmented, TrackError};
 use crate::geometry::{Dim, Dimension, Mesh, Point, Surface};
-use crate::image::{self, VtiArray};
 use crate::io::record::{write_record, Record};
-use crate::io::{self, Fields};
+use crate::io::{self, Fields, VtiArray};
 use crate::quality::cell_qualities;
 use crate::{Error, Result};
 
@@ -206,7 +205,7 @@ fn write_scan(path: &Path, d: &Segmented) -> Result<()> {
         components: 1,
         values,
     };
-    image::write_vti_arrays(
+    io::write_vti_arrays(
         path,
         &d.image,
         &[

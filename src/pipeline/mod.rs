@@ -29,7 +29,7 @@ pub use error::TrackError;
 pub use folder::{Figures, OutputFolder, RunOptions};
 pub use initial::{InitialMesh, Mesher};
 pub use prepare::{prepare, Scans};
-pub use scan::{Scan, Segmented};
+pub use scan::{Evolution, Scan, Segmented};
 pub use scenario::{ScanEntry, Scenario};
 pub use sink::{MemorySink, Reached, Sink, Start, Step};
 pub use track::{track, Tracking};

@@ -3,7 +3,8 @@
 //! [`track`](super::track).
 
 use super::{Scan, ScanEntry, Scenario, TrackError};
-use crate::image::{self, Connectivity, ReadOptions, SegmentParams, Side, Volume};
+use crate::image::{Connectivity, SegmentParams, Side, Volume};
+use crate::io::{self, VolumeReadOptions as ReadOptions};
 use crate::{Error, Result};
 
 /// The scans of a scenario, whose dimension is known once the first is read.
@@ -19,7 +20,7 @@ pub enum Scans {
 pub fn prepare(s: &Scenario) -> Result<Scans> {
     let mut volumes: Vec<Volume> = Vec::with_capacity(s.scans.len());
     for entry in &s.scans {
-        let v = image::read_volume(&entry.file, &read_options(entry))?;
+        let v = io::read_volume(&entry.file, &read_options(entry))?;
         if let Some(first) = volumes.first() {
             if first.dims != v.dims {
                 let e = TrackError::SizeDiffers {
@@ -87,6 +88,6 @@ fn scan_of<const D: usize>(entry: &ScanEntry, image: Volume) -> Result<Scan<D>> 
     let opts = ReadOptions {
         spacing: Some([spacing[0], spacing[1], spacing[2]]),
     };
-    let truth = image::read_volume(path, &opts)?;
+    let truth = io::read_volume(path, &opts)?;
     scan.with_truth(truth).map_err(|e| e.in_file(path))
 }

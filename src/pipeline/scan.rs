@@ -88,11 +88,21 @@ pub struct Segmented {
     pub domain: Volume,
     /// The ventricle threshold used.
     pub threshold: f64,
-    /// The constant-speed evolution from the previous time: iterations, symmetric difference
-    /// at the start and at the best iteration (voxels).
-    pub evolution: Option<(usize, usize, usize)>,
+    /// The constant-speed evolution from the previous time.
+    pub evolution: Option<Evolution>,
     /// What the registration did.
     pub registration: Option<String>,
+}
+
+/// What the constant-speed evolution from the previous time did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Evolution {
+    /// Iterations to the best level set.
+    pub iterations: usize,
+    /// Symmetric difference with the segmentation at the start (voxels).
+    pub start: usize,
+    /// Symmetric difference at the best iteration (voxels).
+    pub best: usize,
 }
 
 /// Registers, segments and computes the level sets of every scan in order.
@@ -213,7 +223,7 @@ fn evolve<const D: usize>(
     target: &Volume,
     config: &TrackConfig,
     sink: &mut dyn Sink<D>,
-) -> Result<(Volume, Option<(usize, usize, usize)>)> {
+) -> Result<(Volume, Option<Evolution>)> {
     sink.stage(&format!("constant-speed evolution to {}", scan.name));
     let ev = EvolveParams {
         patience: config.boundary.patience,
@@ -228,7 +238,12 @@ fn evolve<const D: usize>(
         t - 1,
         r.iterations
     ));
-    Ok((r.phi, Some((r.iterations, first, best))))
+    let evolution = Evolution {
+        iterations: r.iterations,
+        start: first,
+        best,
+    };
+    Ok((r.phi, Some(evolution)))
 }
 
 /// A box mask inset `margin` voxels from the border of `like`.

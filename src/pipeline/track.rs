@@ -215,7 +215,13 @@ where
             carried_spacing_ratio: Some(c.spacing_ratio),
             steps: n_rows,
             truth,
-            ..self.time_row(t, &now.mesh, stats, last_deformed, d.evolution.map(|e| e.0))
+            ..self.time_row(
+                t,
+                &now.mesh,
+                stats,
+                last_deformed,
+                d.evolution.map(|e| e.iterations),
+            )
         });
         sink.record(&self.record)?;
         self.meshes.push(now.mesh.clone());
