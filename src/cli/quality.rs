@@ -71,7 +71,7 @@ where
     }
     if let Some(png) = &args.histogram {
         let name = args.mesh.file_name().unwrap_or_default().to_string_lossy();
-        draw_histogram(png, &s, &name)?;
+        crate::report::quality_histogram(png, &s.histogram, &name)?;
     }
     if args.json {
         let v = serde_json::json!({
@@ -135,58 +135,6 @@ fn table(path: &Path, d: usize, points: usize, s: &QualityStats) -> String {
         t.push_str(&format!("  {label:<12} {n}\n"));
     }
     t
-}
-
-/// Draws the histogram counts as bars with plotters into an RGB buffer and saves it as PNG
-/// (atomically), with a bundled font so no system font is needed.
-fn draw_histogram(path: &Path, s: &QualityStats, title: &str) -> Result<()> {
-    use plotters::prelude::*;
-    use plotters::style::{register_font, FontStyle};
-    // Registering twice only replaces the entry; an invalid font cannot happen for the bundled one.
-    let _ = register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
-    const W: u32 = 800;
-    const H: u32 = 500;
-    let mut buf = vec![255u8; (W * H * 3) as usize];
-    let fail = |e: &dyn std::fmt::Display| Error::Failed(format!("drawing the histogram: {e}"));
-    {
-        let root = BitMapBackend::with_buffer(&mut buf, (W, H)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| fail(&e))?;
-        let top = s.histogram.iter().copied().max().unwrap_or(0).max(1) as f64 * 1.08;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(
-                format!("inverse mean ratio: {title}"),
-                ("sans-serif", 20).into_font(),
-            )
-            .margin(15)
-            .x_label_area_size(40)
-            .y_label_area_size(70)
-            .build_cartesian_2d(1.0f64..3.2f64, 0f64..top)
-            .map_err(|e| fail(&e))?;
-        chart
-            .configure_mesh()
-            .x_desc("inverse mean ratio (last bar: >= 3)")
-            .y_desc("cells")
-            .y_label_formatter(&|v| format!("{v:.0}"))
-            .disable_x_mesh()
-            .draw()
-            .map_err(|e| fail(&e))?;
-        chart
-            .draw_series(s.histogram.iter().enumerate().map(|(i, &n)| {
-                let x0 = 1.0 + 0.2 * i as f64;
-                Rectangle::new(
-                    [(x0 + 0.01, 0.0), (x0 + 0.19, n as f64)],
-                    BLUE.mix(0.6).filled(),
-                )
-            }))
-            .map_err(|e| fail(&e))?;
-        root.present().map_err(|e| fail(&e))?;
-    }
-    io::write_atomic(path, |w| {
-        use image::ImageEncoder;
-        image::codecs::png::PngEncoder::new(w)
-            .write_image(&buf, W, H, image::ExtendedColorType::Rgb8)
-            .map_err(std::io::Error::other)
-    })
 }
 
 #[cfg(test)]

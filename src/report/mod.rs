@@ -104,6 +104,56 @@ pub fn quality_histograms(path: &Path, panels: &[(String, [usize; 11])]) -> Resu
     })
 }
 
+/// One mesh's inverse mean ratio histogram (the 11 bins of
+/// [`crate::quality::QualityStats::histogram`], the last one `>= 3`) as bars on the quality
+/// axis, titled "inverse mean ratio: `title`": the figure of `ventrack quality --histogram`.
+pub fn quality_histogram(path: &Path, histogram: &[usize; 11], title: &str) -> Result<()> {
+    register_font();
+    const W: u32 = 800;
+    const H: u32 = 500;
+    let mut buf = vec![255u8; (W * H * 3) as usize];
+    let fail = |e: &dyn std::fmt::Display| Error::Failed(format!("drawing the histogram: {e}"));
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (W, H)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| fail(&e))?;
+        let top = histogram.iter().copied().max().unwrap_or(0).max(1) as f64 * 1.08;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                format!("inverse mean ratio: {title}"),
+                (FONT, 20).into_font(),
+            )
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(1.0f64..3.2f64, 0f64..top)
+            .map_err(|e| fail(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc("inverse mean ratio (last bar: >= 3)")
+            .y_desc("cells")
+            .y_label_formatter(&|v| format!("{v:.0}"))
+            .disable_x_mesh()
+            .draw()
+            .map_err(|e| fail(&e))?;
+        chart
+            .draw_series(histogram.iter().enumerate().map(|(i, &n)| {
+                let x0 = 1.0 + 0.2 * i as f64;
+                Rectangle::new(
+                    [(x0 + 0.01, 0.0), (x0 + 0.19, n as f64)],
+                    BLUE.mix(0.6).filled(),
+                )
+            }))
+            .map_err(|e| fail(&e))?;
+        root.present().map_err(|e| fail(&e))?;
+    }
+    write_atomic(path, |w| {
+        use image::ImageEncoder;
+        image::codecs::png::PngEncoder::new(w)
+            .write_image(&buf, W, H, image::ExtendedColorType::Rgb8)
+            .map_err(std::io::Error::other)
+    })
+}
+
 /// Boundary movement between two times (the paper's Fig. 5/13/19): (a) an arrow from each
 /// vertex to the vertex of the same index at the later time, (b) the distance per vertex index.
 pub fn boundary_movement(
