@@ -9,14 +9,16 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use super::segment::parse_spacing;
+use super::args::{create_out_dir, parse_spacing, write_text, ChanVeseArgs};
 use crate::boundary::{self, CarryParams};
 use crate::geometry::{Dim, Dimension, Point, Surface};
 use crate::image::{self, Connectivity, ReadOptions, SegmentParams, Side, Volume};
-use crate::levelset::{self, ChanVeseParams, ChanVeseResult, Contour, EvolveParams, InitLevelSet};
+use crate::levelset::{self, Contour, EvolveParams};
 use crate::{Error, Result};
 
-/// How the later times' vertices are found.
+/// How the later times' vertices are found. Not the scenario's
+/// [`crate::pipeline::BoundaryMethod`]: its `traced` resamples every time's contour on its own
+/// (no stride rule), and its `level-set` also tracks the brain boundary.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Method {
     /// Carry the first time's vertices along the level set to each later time (normal
@@ -25,79 +27,6 @@ pub enum Method {
     /// The paper's manual rule: every time's contour sampled from vertex `--start` every
     /// `--stride` vertices (2D only; the counts must agree).
     Stride,
-}
-
-/// Chan-Vese options, shared by `segment` and `boundary`.
-#[derive(Debug, Clone, clap::Args)]
-pub struct ChanVeseArgs {
-    /// Segment with Chan-Vese (eq. (2)-(3), scikit-image's scheme) instead of a threshold.
-    #[arg(long)]
-    pub chan_vese: bool,
-    /// Chan-Vese: weight of the contour length.
-    #[arg(long, default_value_t = 0.25)]
-    pub mu: f64,
-    /// Chan-Vese: weight of the inside area.
-    #[arg(long, default_value_t = 0.0)]
-    pub nu: f64,
-    /// Chan-Vese: weight of the inside fit.
-    #[arg(long, default_value_t = 1.0)]
-    pub lambda1: f64,
-    /// Chan-Vese: weight of the outside fit.
-    #[arg(long, default_value_t = 1.0)]
-    pub lambda2: f64,
-    /// Chan-Vese: width of the regularised delta.
-    #[arg(long, default_value_t = 1.0)]
-    pub epsilon: f64,
-    /// Chan-Vese: time step.
-    #[arg(long, default_value_t = 0.5)]
-    pub dt: f64,
-    /// Chan-Vese: stop when the RMS change per iteration is at most this.
-    #[arg(long, default_value_t = 1e-3)]
-    pub tol: f64,
-    /// Chan-Vese: iteration limit.
-    #[arg(long, default_value_t = 500)]
-    pub max_iter: usize,
-    /// Chan-Vese start: scikit-image's checkerboard, or the threshold segmentation.
-    #[arg(long, value_enum, default_value_t = CvInit::Checkerboard)]
-    pub init: CvInit,
-}
-
-/// Chan-Vese starting level set on the command line.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum CvInit {
-    /// `sin(pi x / 5) sin(pi y / 5) (sin(pi z / 5))`.
-    Checkerboard,
-    /// The threshold (or Otsu) segmentation's mask.
-    Threshold,
-}
-
-impl ChanVeseArgs {
-    /// The library parameters.
-    pub fn params(&self) -> ChanVeseParams {
-        ChanVeseParams {
-            mu: self.mu,
-            nu: self.nu,
-            lambda1: self.lambda1,
-            lambda2: self.lambda2,
-            epsilon: self.epsilon,
-            dt: self.dt,
-            tol: self.tol,
-            max_num_iter: self.max_iter,
-        }
-    }
-
-    /// Runs Chan-Vese on `img`, starting from `threshold_mask()` when asked.
-    pub fn run(
-        &self,
-        img: &Volume,
-        threshold_mask: impl FnOnce() -> Result<Volume>,
-    ) -> Result<ChanVeseResult> {
-        let init = match self.init {
-            CvInit::Checkerboard => InitLevelSet::Checkerboard,
-            CvInit::Threshold => InitLevelSet::Mask(threshold_mask()?),
-        };
-        levelset::chan_vese(img, &self.params(), &init)
-    }
 }
 
 /// Arguments of `ventrack boundary`.
@@ -141,10 +70,10 @@ pub struct Args {
     pub cv: ChanVeseArgs,
     /// Constant-speed evolution: stop after this many iterations without a lower symmetric
     /// difference.
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = EvolveParams::default().patience)]
     pub patience: usize,
     /// Correspondence: largest distance of a vertex to the target boundary, in voxels.
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = CarryParams::default().tolerance)]
     pub tolerance: f64,
     /// Print nothing but errors.
     #[arg(long, short)]
@@ -157,7 +86,7 @@ fn is_mask(v: &Volume) -> bool {
 }
 
 /// The level set (ventrack sign, a signed distance) of one time's input.
-fn level_set(a: &Args, path: &Path, v: &Volume) -> Result<(Volume, &'static str)> {
+fn level_set(a: &Args, path: &Path, v: &Volume) -> Result<TimeLevelSet> {
     if is_mask(v) {
         let sd = levelset::signed_distance(v)
             .ok_or_else(|| Error::bad_file(path, "the mask is empty (or full)"))?;
@@ -191,7 +120,7 @@ pub fn run(a: Args) -> Result<()> {
     let mut phis = Vec::with_capacity(a.inputs.len());
     for p in &a.inputs {
         let v = image::read_volume(p, &opts)?;
-        if let Some(first) = phis.first().map(|x: &(Volume, &str)| &x.0) {
+        if let Some(first) = phis.first().map(|x: &TimeLevelSet| &x.0) {
             if first.dims != v.dims {
                 return Err(Error::bad_file(
                     p,
@@ -206,7 +135,7 @@ pub fn run(a: Args) -> Result<()> {
         }
         phis.push(level_set(&a, p, &v)?);
     }
-    std::fs::create_dir_all(&a.out).map_err(|e| Error::io(&a.out, e))?;
+    create_out_dir(&a.out)?;
     if phis[0].0.is_2d() {
         run_d::<2>(&a, &phis)
     } else {
@@ -246,106 +175,149 @@ fn from2<const D: usize>(s: &Surface<2>) -> Surface<D> {
     }
 }
 
-fn run_d<const D: usize>(a: &Args, phis: &[(Volume, &'static str)]) -> Result<()>
+/// One time's level set, and how it was obtained (mask, threshold or Chan-Vese).
+type TimeLevelSet = (Volume, &'static str);
+
+fn run_d<const D: usize>(a: &Args, phis: &[TimeLevelSet]) -> Result<()>
 where
     Dim<D>: Dimension<D> + Contour<D>,
 {
-    let contour =
-        |t: usize| levelset::contour::<D>(&phis[t].0, 0.0).map_err(|e| e.in_file(&a.inputs[t]));
-    let sample = |s: Surface<D>| -> Result<Surface<D>> {
-        if D != 2 {
-            return Ok(s);
-        }
-        let s2 = to2(&s);
-        let r = match a.method {
-            Method::NormalFlow => boundary::resample(&s2, a.vertices)?,
-            Method::Stride => boundary::stride(&s2, a.start, a.stride)?,
-        };
-        Ok(from2(&r))
-    };
-    let mut surfaces = vec![sample(contour(0)?)?];
-    let params = CarryParams {
-        tolerance: a.tolerance,
-        ..CarryParams::default()
-    };
-    let mut lines = Vec::new();
-    lines.push(format!(
+    let first = sample::<D>(a, contour(a, phis, 0)?)?;
+    let mut lines = vec![format!(
         "time 0 ({}, {}): {} components, {} vertices",
         a.inputs[0].display(),
         phis[0].1,
-        surfaces[0].components().1,
-        surfaces[0].points.len()
-    ));
+        first.components().1,
+        first.points.len()
+    )];
+    let mut surfaces = vec![first];
     for t in 1..phis.len() {
-        let name = a.inputs[t].display();
-        let s = match a.method {
-            Method::NormalFlow => {
-                let ev = EvolveParams {
-                    patience: a.patience,
-                    ..EvolveParams::default()
-                };
-                let r = levelset::evolve_to_target(&phis[t - 1].0, &phis[t].0, &ev)
-                    .map_err(|e| e.in_file(&a.inputs[t]))?;
-                let c = boundary::carry(&surfaces[t - 1], &phis[t].0, &params)
-                    .map_err(|e| e.in_file(&a.inputs[t]))?;
-                lines.push(format!(
-                    "time {t} ({name}, {}): evolution {} iterations (symmetric difference {} -> \
-                     {} voxels); {} vertices carried, max residual {:.4} voxels, spacing ratio \
-                     {:.3}",
-                    phis[t].1,
-                    r.iterations,
-                    r.history[0],
-                    r.history[r.iterations],
-                    c.surface.points.len(),
-                    c.max_residual,
-                    c.spacing_ratio
-                ));
-                c.surface
-            }
-            Method::Stride => {
-                let s = sample(contour(t)?)?;
-                if s.points.len() != surfaces[0].points.len()
-                    || s.components().1 != surfaces[0].components().1
-                {
-                    return Err(Error::bad_file(
-                        &a.inputs[t],
-                        format!(
-                            "the stride rule gives {} vertices in {} components here but {} in \
-                             {} at time 0",
-                            s.points.len(),
-                            s.components().1,
-                            surfaces[0].points.len(),
-                            surfaces[0].components().1
-                        ),
-                    ));
-                }
-                lines.push(format!("time {t} ({name}): {} vertices", s.points.len()));
-                s
-            }
+        let (s, line) = match a.method {
+            Method::NormalFlow => carry_to(a, phis, &surfaces[t - 1], t)?,
+            Method::Stride => stride_at(a, phis, &surfaces[0], t)?,
         };
+        lines.push(line);
         surfaces.push(s);
     }
-    for (t, s) in surfaces.iter().enumerate() {
-        write_atomic(&a.out.join(format!("boundary_{t:03}.csv")), &points_csv(s))?;
-        let ids: Vec<f64> = (0..s.points.len()).map(|i| i as f64).collect();
-        crate::io::write_vtp(
-            &a.out.join(format!("boundary_{t:03}.vtp")),
-            s,
-            &crate::io::Fields::default().point("id", ids, 1),
-        )?;
-        if t > 0 {
-            let csv = movement_csv(&surfaces[t - 1], s);
-            write_atomic(
-                &a.out.join(format!("movement_{:03}_{t:03}.csv", t - 1)),
-                &csv,
-            )?;
-        }
-    }
+    write_surfaces(&a.out, &surfaces)?;
     if !a.quiet {
         for l in lines {
             println!("{l}");
         }
         println!("-> {}", a.out.display());
+    }
+    Ok(())
+}
+
+/// The zero contour of time `t`'s level set.
+fn contour<const D: usize>(a: &Args, phis: &[TimeLevelSet], t: usize) -> Result<Surface<D>>
+where
+    Dim<D>: Contour<D>,
+{
+    levelset::contour::<D>(&phis[t].0, 0.0).map_err(|e| e.in_file(&a.inputs[t]))
+}
+
+/// A contour's vertices as the method takes them: in 2D resampled to `--vertices` per
+/// component (normal flow) or every `--stride`-th from `--start` (stride); in 3D all of them.
+fn sample<const D: usize>(a: &Args, s: Surface<D>) -> Result<Surface<D>> {
+    if D != 2 {
+        return Ok(s);
+    }
+    let s2 = to2(&s);
+    let r = match a.method {
+        Method::NormalFlow => boundary::resample(&s2, a.vertices)?,
+        Method::Stride => boundary::stride(&s2, a.start, a.stride)?,
+    };
+    Ok(from2(&r))
+}
+
+/// Normal flow: evolves the previous time's level set to time `t`'s (for the iteration count)
+/// and carries the previous vertices onto time `t`'s boundary; with the summary line.
+fn carry_to<const D: usize>(
+    a: &Args,
+    phis: &[TimeLevelSet],
+    prev: &Surface<D>,
+    t: usize,
+) -> Result<(Surface<D>, String)>
+where
+    Dim<D>: Dimension<D> + Contour<D>,
+{
+    let ev = EvolveParams {
+        patience: a.patience,
+        ..EvolveParams::default()
+    };
+    let params = CarryParams {
+        tolerance: a.tolerance,
+        ..CarryParams::default()
+    };
+    let r = levelset::evolve_to_target(&phis[t - 1].0, &phis[t].0, &ev)
+        .map_err(|e| e.in_file(&a.inputs[t]))?;
+    let c = boundary::carry(prev, &phis[t].0, &params).map_err(|e| e.in_file(&a.inputs[t]))?;
+    let line = format!(
+        "time {t} ({}, {}): evolution {} iterations (symmetric difference {} -> {} voxels); {} \
+         vertices carried, max residual {:.4} voxels, spacing ratio {:.3}",
+        a.inputs[t].display(),
+        phis[t].1,
+        r.iterations,
+        r.history[0],
+        r.history[r.iterations],
+        c.surface.points.len(),
+        c.max_residual,
+        c.spacing_ratio
+    );
+    Ok((c.surface, line))
+}
+
+/// The stride rule at time `t`: its contour sampled like time 0's, which it must match in
+/// vertex and component counts; with the summary line.
+fn stride_at<const D: usize>(
+    a: &Args,
+    phis: &[TimeLevelSet],
+    first: &Surface<D>,
+    t: usize,
+) -> Result<(Surface<D>, String)>
+where
+    Dim<D>: Dimension<D> + Contour<D>,
+{
+    let s = sample(a, contour(a, phis, t)?)?;
+    if s.points.len() != first.points.len() || s.components().1 != first.components().1 {
+        return Err(Error::bad_file(
+            &a.inputs[t],
+            format!(
+                "the stride rule gives {} vertices in {} components here but {} in {} at time 0",
+                s.points.len(),
+                s.components().1,
+                first.points.len(),
+                first.components().1
+            ),
+        ));
+    }
+    let line = format!(
+        "time {t} ({}): {} vertices",
+        a.inputs[t].display(),
+        s.points.len()
+    );
+    Ok((s, line))
+}
+
+/// Writes every time's `boundary_TTT.csv` and `.vtp`, and the movement between consecutive
+/// times.
+fn write_surfaces<const D: usize>(out: &Path, surfaces: &[Surface<D>]) -> Result<()>
+where
+    Dim<D>: Dimension<D>,
+{
+    for (t, s) in surfaces.iter().enumerate() {
+        write_text(&out.join(format!("boundary_{t:03}.csv")), &points_csv(s))?;
+        let ids: Vec<f64> = (0..s.points.len()).map(|i| i as f64).collect();
+        crate::io::write_vtp(
+            &out.join(format!("boundary_{t:03}.vtp")),
+            s,
+            &crate::io::Fields::default().point("id", ids, 1),
+        )?;
+        if t > 0 {
+            let csv = movement_csv(&surfaces[t - 1], s);
+            write_text(&out.join(format!("movement_{:03}_{t:03}.csv", t - 1)), &csv)?;
+        }
     }
     Ok(())
 }
@@ -377,9 +349,4 @@ fn movement_csv<const D: usize>(a: &Surface<D>, b: &Surface<D>) -> String {
         let _ = writeln!(out, ",{}", d.norm());
     }
     out
-}
-
-/// Writes `text` atomically (temporary name, then rename).
-fn write_atomic(path: &Path, text: &str) -> Result<()> {
-    crate::io::write_atomic(path, |w| w.write_all(text.as_bytes()))
 }

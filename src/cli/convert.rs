@@ -2,7 +2,8 @@
 //! surface formats (.vtp, .obj, legacy .vtk / .vtk.gz POLYDATA); the output keeps the input's
 //! kind, except that a mesh written as .vtp or .obj gives its boundary facets.
 
-use super::quality::quality_fields;
+use super::args::{lower_name, same_existing_file};
+use super::fields::quality_fields;
 use crate::geometry::{Dim, Dimension, Mesh, Surface};
 use crate::io::{self, AnyMesh, AnySurface, Fields, LegacyData, ReadOptions, VtuOptions};
 use crate::{Error, Result};
@@ -32,11 +33,9 @@ pub struct Args {
     pub time: Option<f64>,
 }
 
+/// The lower-case extension, `vtk.gz` kept whole.
 fn ext(path: &Path) -> String {
-    let name = path
-        .file_name()
-        .map(|s| s.to_string_lossy().to_lowercase())
-        .unwrap_or_default();
+    let name = lower_name(path);
     if name.ends_with(".vtk.gz") {
         "vtk.gz".into()
     } else {
@@ -55,7 +54,7 @@ pub fn run(args: Args) -> Result<()> {
             args.output.display()
         )));
     }
-    if same_file(&args.input, &args.output) {
+    if same_existing_file(&args.input, &args.output) {
         return Err(Error::BadInput(format!(
             "{}: the output would overwrite the input",
             args.output.display()
@@ -94,14 +93,6 @@ pub fn run(args: Args) -> Result<()> {
                 AnyMesh::D3(m) => write_mesh_as(&args, &m, surface_out),
             }
         }
-    }
-}
-
-/// Whether two paths name the same existing file.
-pub(super) fn same_file(a: &Path, b: &Path) -> bool {
-    match (a.canonicalize(), b.canonicalize()) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => false,
     }
 }
 

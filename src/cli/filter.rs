@@ -24,7 +24,7 @@ pub struct Args {
 
 /// Runs `ventrack filter`.
 pub fn run(a: Args) -> Result<()> {
-    super::segment::check_not_input(&a.out, &[&a.input])?;
+    super::args::check_not_input(&a.out, &[&a.input])?;
     let vol = image::read_volume(&a.input, &ReadOptions::default())?;
     let out = match (a.mean, a.median) {
         (Some(k), None) => image::mean_filter(&vol, k)?,

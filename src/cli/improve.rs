@@ -1,10 +1,12 @@
 //! `ventrack improve IN OUT`: mesh quality improvement (the paper's Section 4.6) with the
 //! paper's quality table before and after.
 
+use super::args::{lower_name, same_file};
+use super::fields::inverse_mean_ratio;
 use crate::geometry::{Dim, Dimension, Mesh};
-use crate::io::{read_mesh, write_legacy_vtk, write_vtu, AnyMesh, Fields, ReadOptions};
+use crate::io::{read_mesh, write_legacy_vtk, write_vtu, AnyMesh, ReadOptions};
 use crate::quality::{
-    cell_qualities, objective, objective_all_cells, ImproveReport, Improver, Method, QualityStats,
+    objective, objective_all_cells, ImproveOptions, ImproveReport, Improver, Method, QualityStats,
     Termination,
 };
 use crate::{Error, Result};
@@ -18,21 +20,25 @@ pub struct Args {
     pub input: PathBuf,
     /// Output mesh (.vtu or .vtk); never the input.
     pub output: PathBuf,
-    /// newton (feasible Newton), ps (worst-cell pattern search), untangle, or all (untangle if
-    /// needed, Newton, then pattern search).
-    #[arg(long, default_value = "newton")]
-    pub method: String,
+    /// newton (feasible Newton), ps (worst-cell pattern search), untangle, all (untangle if
+    /// needed, Newton, then pattern search) or none (write the mesh unchanged).
+    #[arg(long, default_value = "newton", value_parser = parse_method)]
+    pub method: Method,
     /// Feasible Newton stops at the first iteration with |f_{k-1} - f_k| / f_k < tol.
-    #[arg(long, default_value_t = 1e-6)]
+    #[arg(long, default_value_t = ImproveOptions::default().tol)]
     pub tol: f64,
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
 }
 
+/// Parses `--method` with the library's message for an unknown name.
+fn parse_method(s: &str) -> std::result::Result<Method, String> {
+    s.parse::<Method>().map_err(|e| e.to_string())
+}
+
 /// Runs `ventrack improve`.
 pub fn run(args: Args) -> Result<()> {
-    let method: Method = args.method.parse()?;
     if !(args.tol.is_finite() && args.tol > 0.0) {
         return Err(Error::BadInput(format!(
             "--tol must be a positive number, got {}",
@@ -46,7 +52,7 @@ pub fn run(args: Args) -> Result<()> {
         ));
     }
     let ext = output_kind(&args.output)?;
-    let mut improver = Improver::new(method);
+    let mut improver = Improver::new(args.method);
     improver.newton.tol = args.tol;
     match read_mesh(&args.input, &ReadOptions::default())? {
         AnyMesh::D2(m) => run_d(m, &improver, &args, ext),
@@ -61,10 +67,7 @@ enum Kind {
 }
 
 fn output_kind(path: &Path) -> Result<Kind> {
-    let name = path
-        .file_name()
-        .map(|s| s.to_string_lossy().to_lowercase())
-        .unwrap_or_default();
+    let name = lower_name(path);
     if name.ends_with(".vtu") {
         Ok(Kind::Vtu)
     } else if name.ends_with(".vtk") {
@@ -74,13 +77,6 @@ fn output_kind(path: &Path) -> Result<Kind> {
             path,
             "unknown output format (expected .vtu or .vtk)",
         ))
-    }
-}
-
-fn same_file(a: &Path, b: &Path) -> bool {
-    match (a.canonicalize(), b.canonicalize()) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => a == b,
     }
 }
 
@@ -114,8 +110,7 @@ where
     };
     let seconds = t.elapsed().as_secs_f64();
     let after = QualityStats::of(&mesh);
-    let q: Vec<f64> = cell_qualities(&mesh).iter().map(|c| c.q).collect();
-    let fields = Fields::default().cell("inverse_mean_ratio", q, 1);
+    let fields = inverse_mean_ratio(&mesh);
     match kind {
         Kind::Vtu => write_vtu(&args.output, &mesh, &fields)?,
         Kind::Vtk => write_legacy_vtk(&args.output, &mesh, &fields)?,

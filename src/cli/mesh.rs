@@ -3,29 +3,24 @@
 //! a 3D input (a mask or level-set volume, a closed triangle surface) is filled with tetrahedra
 //! by isosurface stuffing. The input decides which, so one command serves both.
 
+use super::args::{check_not_input, lower_name, parse_spacing_one_or_three};
+use super::fields::inverse_mean_ratio;
 use crate::geometry::{simplex_angles, Dim, Dimension, Mesh, Surface};
 use crate::image::{self, ReadOptions, Volume};
-use crate::io::{AnySurface, Fields};
+use crate::io::AnySurface;
 use crate::meshing::{
     self, triangulate, Difference, Domain, GridLevelSet, LevelSet, RegionMode, SmallAngleCause,
     StuffingOptions, TriangulateOptions, TriangulateReport,
 };
-use crate::quality::{cell_qualities, QualityStats};
+use crate::quality::QualityStats;
 use crate::{Error, Result};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// How the ventricles enter the mesh.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Regions {
-    /// The ventricles are holes (2D) or a cavity (3D): only the tissue is meshed.
-    #[value(alias = "cavity")]
-    Holes,
-    /// The ventricles are meshed too, as a CSF region sharing a conforming interface with the
-    /// tissue.
-    Csf,
-}
+/// The name [`run_3d`] gives the meshing's [`RegionMode`] (`--regions`); one type, two names
+/// until that function says `RegionMode` itself.
+type Regions = RegionMode;
 
 /// Arguments of `ventrack mesh`.
 #[derive(Debug, clap::Args)]
@@ -72,7 +67,7 @@ pub struct Args {
     pub ventricles: Option<PathBuf>,
     /// Pixel or voxel size for formats that carry none (PNG, TIFF): one number, or sx,sy,sz
     /// (default 1).
-    #[arg(long, value_parser = parse_spacing)]
+    #[arg(long, value_parser = parse_spacing_one_or_three)]
     pub spacing: Option<[f64; 3]>,
     /// 2D only: minimum angle in degrees (Triangle's q; at most 34; default 30). In 3D the
     /// lattice fixes the angles.
@@ -89,11 +84,11 @@ pub struct Args {
     pub size: Option<f64>,
     /// Grading: the edge length grows by G per unit of distance from the boundary (0:
     /// uniform). In 3D the lattice coarsens by octree levels inside the domain.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = TriangulateOptions::default().grade)]
     pub grade: f64,
     /// Ventricles as holes or as a CSF region (`cavity`, the 3D name, is the same as `holes`).
-    #[arg(long, value_enum, default_value_t = Regions::Holes)]
-    pub regions: Regions,
+    #[arg(long, value_enum, default_value_t = TriangulateOptions::default().regions)]
+    pub regions: RegionMode,
     /// 2D only: allow Steiner points on boundary segments (their targets are interpolated
     /// along them).
     #[arg(long)]
@@ -120,22 +115,6 @@ pub struct Args {
     pub quiet: bool,
 }
 
-/// Parses `s` or `sx,sy,sz` (positive numbers).
-fn parse_spacing(s: &str) -> std::result::Result<[f64; 3], String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|x| x.trim().parse::<f64>().map_err(|e| format!("'{x}': {e}")))
-        .collect::<std::result::Result<_, _>>()?;
-    if !(v.len() == 1 || v.len() == 3) || v.iter().any(|&x| !(x.is_finite() && x > 0.0)) {
-        return Err("expected 1 or 3 positive numbers, e.g. 0.5 or 0.5,0.5,2".into());
-    }
-    Ok(if v.len() == 1 {
-        [v[0]; 3]
-    } else {
-        [v[0], v[1], v[2]]
-    })
-}
-
 /// A boundary file as read: what it holds decides between 2D and 3D meshing.
 enum Input {
     /// Loops in the plane (polylines, or a traced single-slice mask).
@@ -144,13 +123,6 @@ enum Input {
     Closed(Surface<3>),
     /// A mask or level-set volume with more than one slice.
     Volume(Volume),
-}
-
-/// The lower-case file name (`nii.gz` and the like kept whole).
-fn lower_name(p: &Path) -> String {
-    p.file_name()
-        .map(|n| n.to_string_lossy().to_lowercase())
-        .unwrap_or_default()
 }
 
 /// Reads a boundary or ventricle file and tells 2D from 3D: CSV polylines are 2D; VTP/OBJ/legacy
@@ -216,11 +188,10 @@ fn write_mesh<const D: usize>(path: &Path, mesh: &Mesh<D>) -> Result<()>
 where
     Dim<D>: Dimension<D>,
 {
-    let q: Vec<f64> = cell_qualities(mesh).iter().map(|c| c.q).collect();
     crate::io::write_mesh(
         path,
         mesh,
-        &Fields::default().cell("inverse_mean_ratio", q, 1),
+        &inverse_mean_ratio(mesh),
         &crate::io::VtuOptions::default(),
     )
 }
@@ -272,9 +243,9 @@ pub fn run(args: Args) -> Result<()> {
         inputs.push(v.as_path());
     }
     if let Some(r) = &args.report {
-        super::segment::check_not_input(r, &inputs)?;
+        check_not_input(r, &inputs)?;
     }
-    super::segment::check_not_input(&args.out, &inputs)?;
+    check_not_input(&args.out, &inputs)?;
     let name = lower_name(&args.out);
     if !(name.ends_with(".vtu") || name.ends_with(".vtk")) {
         return Err(Error::BadInput(format!(
@@ -355,19 +326,17 @@ fn run_2d(args: &Args, mut surface: Surface<2>) -> Result<()> {
     if args.fix_orientation {
         surface = Domain::orient_loops(&surface).map_err(|e| e.in_file(&args.boundary))?;
     }
-    let min_angle = args.min_angle.unwrap_or(30.0);
+    let defaults = TriangulateOptions::default();
+    let min_angle = args.min_angle.unwrap_or(defaults.min_angle);
     let opts = TriangulateOptions {
         min_angle,
         max_area: args
             .max_area
             .or(args.size.map(TriangulateOptions::area_for_size)),
         grade: args.grade,
-        regions: match args.regions {
-            Regions::Holes => RegionMode::Holes,
-            Regions::Csf => RegionMode::Csf,
-        },
+        regions: args.regions,
         split_boundary: args.split_boundary,
-        max_vertices: args.max_vertices.unwrap_or(20_000_000),
+        max_vertices: args.max_vertices.unwrap_or(defaults.max_vertices),
     };
     let t0 = Instant::now();
     let report = triangulate(&surface, &opts).map_err(|e| e.in_file(&args.boundary))?;

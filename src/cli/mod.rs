@@ -2,9 +2,11 @@
 
 use clap::{Parser, Subcommand};
 
+mod args;
 mod boundary;
 mod convert;
 mod demo;
+mod fields;
 mod filter;
 mod improve;
 mod mesh;

@@ -1,10 +1,10 @@
 //! `ventrack phantom`: a series of scans with known truth from one image and its ventricle mask.
 
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-use super::segment::{parse_seed, parse_spacing};
-use crate::image::{self, Noise, PhantomParams, ReadOptions, Side, VtiArray};
+use super::args::{create_out_dir, parse_seed, parse_spacing, write_text};
+use crate::image::{self, Noise, PhantomParams, PhantomScan, ReadOptions, Side, Volume, VtiArray};
 use crate::{Error, Result};
 
 /// Arguments of `ventrack phantom`.
@@ -33,22 +33,22 @@ pub struct Args {
     #[arg(long, value_parser = parse_spacing)]
     pub spacing: Option<[f64; 3]>,
     /// Number of times (at least 3).
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = PhantomParams::default().times)]
     pub times: usize,
     /// Pre-treatment enlargement of the ventricles along their normal (mm).
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(long, default_value_t = PhantomParams::default().enlarge)]
     pub enlarge: f64,
     /// Outward growth of the brain boundary in the last period (mm).
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = PhantomParams::default().brain_growth)]
     pub brain_growth: f64,
     /// Shunt point i,j(,k) (voxel); default: the ventricle voxel with the largest column.
     #[arg(long, value_parser = parse_seed)]
     pub shunt: Option<[usize; 3]>,
     /// Largest rigid rotation between scans (degrees).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = PhantomParams::default().rigid_deg)]
     pub rigid_deg: f64,
     /// Largest rigid shift per axis between scans (mm).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = PhantomParams::default().rigid_mm)]
     pub rigid_mm: f64,
     /// Noise: none, ct (Gaussian) or mr (Rician).
     #[arg(long, default_value = "none")]
@@ -57,7 +57,7 @@ pub struct Args {
     #[arg(long, default_value_t = 5.0)]
     pub sigma: f64,
     /// Random seed (noise and motion).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = PhantomParams::default().seed)]
     pub seed: u64,
     /// Print nothing but errors.
     #[arg(long, short)]
@@ -66,6 +66,55 @@ pub struct Args {
 
 /// Runs `ventrack phantom`.
 pub fn run(a: Args) -> Result<()> {
+    let noise = noise(&a)?;
+    let (img, vent, brain) = read_inputs(&a)?;
+    let params = PhantomParams {
+        times: a.times,
+        enlarge: a.enlarge,
+        brain_growth: a.brain_growth,
+        shunt: a.shunt,
+        rigid_deg: a.rigid_deg,
+        rigid_mm: a.rigid_mm,
+        noise,
+        seed: a.seed,
+    };
+    let scans = image::phantom(&img, &vent, &brain, &params).map_err(|e| e.in_file(&a.mask))?;
+    prepare_out(&a)?;
+    let ext = if img.is_2d() { "png" } else { "nii.gz" };
+    let unit = if img.is_2d() { "mm2" } else { "mm3" };
+    let mut csv = format!(
+        "time,u,ventricles_{unit},brain_{unit},rotation_deg,r00,r01,r02,r10,r11,r12,r20,r21,r22,cx,cy,cz,tx,ty,tz\n"
+    );
+    let mut pvd = String::from(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\" byte_order=\"LittleEndian\">\n  <Collection>\n",
+    );
+    for (t, s) in scans.iter().enumerate() {
+        let vti = write_scan(&a.out, t, s, ext)?;
+        let _ = writeln!(
+            pvd,
+            "    <DataSet timestep=\"{t}\" part=\"0\" file=\"{vti}\"/>"
+        );
+        csv.push_str(&truth_row(t, s));
+        if !a.quiet {
+            println!(
+                "t{t}: ventricles {:.3} {unit}, brain {:.3} {unit}, rotation {:.3} deg",
+                s.ventricle_measure,
+                s.brain_measure,
+                s.rigid.angle_deg()
+            );
+        }
+    }
+    pvd.push_str("  </Collection>\n</VTKFile>\n");
+    write_text(&a.out.join("truth.csv"), &csv)?;
+    write_text(&a.out.join("truth.pvd"), &pvd)?;
+    if !a.quiet {
+        println!("{} times written to {}", scans.len(), a.out.display());
+    }
+    Ok(())
+}
+
+/// The noise model of `--noise` and `--sigma`.
+fn noise(a: &Args) -> Result<Noise> {
     let noise = match a.noise.as_str() {
         "none" => Noise::None,
         "ct" => Noise::Ct(a.sigma),
@@ -79,9 +128,15 @@ pub fn run(a: Args) -> Result<()> {
     if !(a.sigma.is_finite() && a.sigma >= 0.0) {
         return Err(Error::BadInput("--sigma must be >= 0".into()));
     }
+    Ok(noise)
+}
+
+/// The image, its ventricle mask and its brain mask (given, or from Otsu's threshold), the masks
+/// on the image's geometry.
+fn read_inputs(a: &Args) -> Result<(Volume, Volume, Volume)> {
     let opts = ReadOptions { spacing: a.spacing };
     let img = image::read_volume(&a.input, &opts)?;
-    let mut vent = image::read_volume(&a.mask, &opts)?;
+    let vent = image::read_volume(&a.mask, &opts)?;
     if vent.dims != img.dims {
         return Err(Error::bad_file(
             &a.mask,
@@ -92,7 +147,7 @@ pub fn run(a: Args) -> Result<()> {
         ));
     }
     // The masks take the image's geometry (a PNG mask of a NIfTI image, say).
-    vent = img.with_data(vent.data);
+    let vent = img.with_data(vent.data);
     let brain = match &a.brain {
         Some(p) => {
             let b = image::read_volume(p, &opts)?;
@@ -106,17 +161,11 @@ pub fn run(a: Args) -> Result<()> {
             image::brain_mask(&img, t, Side::Above, Some(2)).map_err(|e| e.in_file(&a.input))?
         }
     };
-    let params = PhantomParams {
-        times: a.times,
-        enlarge: a.enlarge,
-        brain_growth: a.brain_growth,
-        shunt: a.shunt,
-        rigid_deg: a.rigid_deg,
-        rigid_mm: a.rigid_mm,
-        noise,
-        seed: a.seed,
-    };
-    let scans = image::phantom(&img, &vent, &brain, &params).map_err(|e| e.in_file(&a.mask))?;
+    Ok((img, vent, brain))
+}
+
+/// Creates the output folder; one holding files is refused unless `--force`.
+fn prepare_out(a: &Args) -> Result<()> {
     if a.out.exists() {
         let non_empty = std::fs::read_dir(&a.out)
             .map_err(|e| Error::io(&a.out, e))?
@@ -129,89 +178,50 @@ pub fn run(a: Args) -> Result<()> {
             )));
         }
     }
-    std::fs::create_dir_all(&a.out).map_err(|e| Error::io(&a.out, e))?;
-    let ext = if img.is_2d() { "png" } else { "nii.gz" };
-    let unit = if img.is_2d() { "mm2" } else { "mm3" };
-    let mut csv = format!(
-        "time,u,ventricles_{unit},brain_{unit},rotation_deg,r00,r01,r02,r10,r11,r12,r20,r21,r22,cx,cy,cz,tx,ty,tz\n"
-    );
-    let mut pvd = String::from(
-        "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\" byte_order=\"LittleEndian\">\n  <Collection>\n",
-    );
-    for (t, s) in scans.iter().enumerate() {
-        let name = |what: &str| a.out.join(format!("{what}_t{t}.{ext}"));
-        image::write_volume(&name("image"), &s.image, "image")?;
-        image::write_mask(&name("ventricles"), &s.ventricles)?;
-        image::write_mask(&name("brain"), &s.brain)?;
-        let vti = format!("truth_t{t}.vti");
-        image::write_vti_arrays(
-            &a.out.join(&vti),
-            &s.image,
-            &[
-                VtiArray {
-                    name: "image",
-                    components: 1,
-                    values: &s.image.data,
-                },
-                VtiArray {
-                    name: "ventricles",
-                    components: 1,
-                    values: &s.ventricles.data,
-                },
-                VtiArray {
-                    name: "brain",
-                    components: 1,
-                    values: &s.brain.data,
-                },
-                VtiArray {
-                    name: "displacement",
-                    components: 3,
-                    values: &s.displacement,
-                },
-            ],
-        )?;
-        let _ = writeln!(
-            pvd,
-            "    <DataSet timestep=\"{t}\" part=\"0\" file=\"{vti}\"/>"
-        );
-        let r = &s.rigid;
-        let _ = write!(
-            csv,
-            "{t},{},{},{},{}",
-            s.u,
-            s.ventricle_measure,
-            s.brain_measure,
-            r.angle_deg()
-        );
-        for i in 0..3 {
-            for j in 0..3 {
-                let _ = write!(csv, ",{}", r.matrix[(i, j)]);
-            }
-        }
-        for v in [r.center, r.translation] {
-            let _ = write!(csv, ",{},{},{}", v.x, v.y, v.z);
-        }
-        csv.push('\n');
-        if !a.quiet {
-            println!(
-                "t{t}: ventricles {:.3} {unit}, brain {:.3} {unit}, rotation {:.3} deg",
-                s.ventricle_measure,
-                s.brain_measure,
-                r.angle_deg()
-            );
-        }
-    }
-    pvd.push_str("  </Collection>\n</VTKFile>\n");
-    write_text(&a.out.join("truth.csv"), &csv)?;
-    write_text(&a.out.join("truth.pvd"), &pvd)?;
-    if !a.quiet {
-        println!("{} times written to {}", scans.len(), a.out.display());
-    }
-    Ok(())
+    create_out_dir(&a.out)
 }
 
-fn write_text(path: &std::path::Path, text: &str) -> Result<()> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text).map_err(|e| Error::io(path, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+/// Writes scan `t`: the image and masks as `ext` files and `truth_t{t}.vti` with the
+/// displacement; returns the `.vti` name.
+fn write_scan(out: &Path, t: usize, s: &PhantomScan, ext: &str) -> Result<String> {
+    let name = |what: &str| out.join(format!("{what}_t{t}.{ext}"));
+    image::write_volume(&name("image"), &s.image, "image")?;
+    image::write_mask(&name("ventricles"), &s.ventricles)?;
+    image::write_mask(&name("brain"), &s.brain)?;
+    let vti = format!("truth_t{t}.vti");
+    let arrays = [
+        ("image", 1, &s.image.data[..]),
+        ("ventricles", 1, &s.ventricles.data[..]),
+        ("brain", 1, &s.brain.data[..]),
+        ("displacement", 3, &s.displacement[..]),
+    ]
+    .map(|(name, components, values)| VtiArray {
+        name,
+        components,
+        values,
+    });
+    image::write_vti_arrays(&out.join(&vti), &s.image, &arrays)?;
+    Ok(vti)
+}
+
+/// The `truth.csv` row of scan `t`: key-frame parameter, true measures, rigid motion.
+fn truth_row(t: usize, s: &PhantomScan) -> String {
+    let r = &s.rigid;
+    let mut row = format!(
+        "{t},{},{},{},{}",
+        s.u,
+        s.ventricle_measure,
+        s.brain_measure,
+        r.angle_deg()
+    );
+    for i in 0..3 {
+        for j in 0..3 {
+            let _ = write!(row, ",{}", r.matrix[(i, j)]);
+        }
+    }
+    for v in [r.center, r.translation] {
+        let _ = write!(row, ",{},{},{}", v.x, v.y, v.z);
+    }
+    row.push('\n');
+    row
 }

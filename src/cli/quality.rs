@@ -1,9 +1,11 @@
 //! `ventrack quality MESH`: the inverse mean ratio statistics of the paper's tables, as a table
 //! or JSON, optionally a PNG histogram and a copy of the mesh carrying the per-cell quality.
 
+use super::args::same_existing_file;
+use super::fields::quality_fields;
 use crate::geometry::{Dim, Dimension, Mesh};
-use crate::io::{self, AnyMesh, Fields, ReadOptions, VtuOptions};
-use crate::quality::{cell_qualities, QualityStats, HISTOGRAM_EDGES};
+use crate::io::{self, AnyMesh, ReadOptions, VtuOptions};
+use crate::quality::{QualityStats, HISTOGRAM_EDGES};
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 
@@ -26,26 +28,10 @@ pub struct Args {
     pub fix_orientation: bool,
 }
 
-/// The per-cell quality arrays written with a mesh: `inverse_mean_ratio` (from |det| for
-/// inverted cells) and `inverted` (1 or 0).
-pub fn quality_fields<const D: usize>(mesh: &Mesh<D>) -> Fields
-where
-    Dim<D>: Dimension<D>,
-{
-    let q = cell_qualities(mesh);
-    Fields::default()
-        .cell("inverse_mean_ratio", q.iter().map(|c| c.q).collect(), 1)
-        .cell(
-            "inverted",
-            q.iter().map(|c| f64::from(u8::from(c.inverted))).collect(),
-            1,
-        )
-}
-
 /// Runs `ventrack quality`.
 pub fn run(args: Args) -> Result<()> {
     for out in [&args.write, &args.histogram].into_iter().flatten() {
-        if super::convert::same_file(&args.mesh, out) {
+        if same_existing_file(&args.mesh, out) {
             return Err(Error::BadInput(format!(
                 "{}: the output would overwrite the input",
                 out.display()

@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use super::args::{check_not_input, parse_spacing, write_text};
 use crate::image::{self, ReadOptions, RegisterParams, TransformKind};
 use crate::{Error, Result};
 
@@ -29,7 +30,7 @@ pub struct Args {
     #[arg(long)]
     pub levels: Option<usize>,
     /// Voxel size sx,sy[,sz] in mm for formats that carry none (PNG, TIFF); default 1.
-    #[arg(long, value_parser = super::segment::parse_spacing)]
+    #[arg(long, value_parser = parse_spacing)]
     pub spacing: Option<[f64; 3]>,
     /// Print nothing but errors.
     #[arg(long, short)]
@@ -38,9 +39,9 @@ pub struct Args {
 
 /// Runs `ventrack register`.
 pub fn run(a: Args) -> Result<()> {
-    super::segment::check_not_input(&a.out, &[&a.fixed, &a.moving])?;
+    check_not_input(&a.out, &[&a.fixed, &a.moving])?;
     if let Some(t) = &a.transform {
-        super::segment::check_not_input(t, &[&a.fixed, &a.moving])?;
+        check_not_input(t, &[&a.fixed, &a.moving])?;
     }
     let opts = ReadOptions { spacing: a.spacing };
     let fixed = image::read_volume(&a.fixed, &opts)?;
@@ -81,9 +82,7 @@ pub fn run(a: Args) -> Result<()> {
         });
         let text = serde_json::to_string_pretty(&json)
             .map_err(|e| Error::Failed(format!("JSON encoding failed: {e}")))?;
-        let tmp = p.with_extension("tmp");
-        std::fs::write(&tmp, text + "\n").map_err(|e| Error::io(p, e))?;
-        std::fs::rename(&tmp, p).map_err(|e| Error::io(p, e))?;
+        write_text(p, &(text + "\n"))?;
     }
     if !a.quiet {
         println!(

@@ -1,9 +1,10 @@
 //! `ventrack segment`: denoise and threshold an image, keep the ventricles, write the mask.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
+use super::args::{check_not_input, parse_seed, parse_spacing, ChanVeseArgs};
 use crate::image::{self, Connectivity, ReadOptions, SegmentParams, Side, Volume};
-use crate::{Error, Result};
+use crate::Result;
 
 /// Arguments of `ventrack segment`.
 ///
@@ -60,49 +61,10 @@ pub struct Args {
     /// Chan-Vese instead of the threshold: the mask is Chan-Vese's segmentation as it comes
     /// (the region of mean c1, scikit-image's `True`), without component selection.
     #[command(flatten)]
-    pub cv: super::boundary::ChanVeseArgs,
+    pub cv: ChanVeseArgs,
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
-}
-
-pub(crate) fn parse_spacing(s: &str) -> std::result::Result<[f64; 3], String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|x| x.trim().parse::<f64>().map_err(|e| format!("'{x}': {e}")))
-        .collect::<std::result::Result<_, _>>()?;
-    if !(2..=3).contains(&v.len()) || v.iter().any(|&x| !(x.is_finite() && x > 0.0)) {
-        return Err("expected 2 or 3 positive numbers, e.g. 0.5,0.5 or 0.5,0.5,2".into());
-    }
-    Ok([v[0], v[1], v.get(2).copied().unwrap_or(1.0)])
-}
-
-pub(crate) fn parse_seed(s: &str) -> std::result::Result<[usize; 3], String> {
-    let v: Vec<usize> = s
-        .split(',')
-        .map(|x| x.trim().parse::<usize>().map_err(|e| format!("'{x}': {e}")))
-        .collect::<std::result::Result<_, _>>()?;
-    if !(2..=3).contains(&v.len()) {
-        return Err("expected i,j or i,j,k (voxel indices)".into());
-    }
-    Ok([v[0], v[1], v.get(2).copied().unwrap_or(0)])
-}
-
-/// Refuses to write over an input.
-pub(crate) fn check_not_input(out: &Path, inputs: &[&Path]) -> Result<()> {
-    for i in inputs {
-        let same = match (out.canonicalize(), i.canonicalize()) {
-            (Ok(a), Ok(b)) => a == b,
-            _ => out == *i,
-        };
-        if same {
-            return Err(Error::BadInput(format!(
-                "{}: output would overwrite an input",
-                out.display()
-            )));
-        }
-    }
-    Ok(())
 }
 
 /// Runs `ventrack segment`.

@@ -1,6 +1,7 @@
 //! `ventrack warp`: FEMWARP with Algorithm 1's step control from a mesh through one or more
 //! targets for its prescribed vertices, writing a ParaView series and the step table.
 
+use super::args::{create_out_dir, write_text};
 use crate::geometry::{Dim, Dimension, Mesh, Point};
 use crate::io::{self, AnyMesh, Fields, ReadOptions};
 use crate::quality::{cell_qualities, Improver, Method};
@@ -104,25 +105,7 @@ where
         .map(|t| read_target(t, &mesh, &part, args))
         .collect::<Result<_>>()?;
     let m = targets.len();
-    let times: Vec<f64> = match args.times.len() {
-        0 => (0..=m).map(|k| k as f64).collect(),
-        n if n == m => std::iter::once(0.0)
-            .chain(args.times.iter().copied())
-            .collect(),
-        n if n == m + 1 => args.times.clone(),
-        n => {
-            return Err(Error::BadInput(format!(
-                "--times has {n} values for {m} targets (give {m}, or {} with the initial \
-                 time first)",
-                m + 1
-            )))
-        }
-    };
-    if times.iter().any(|t| !t.is_finite()) || times.windows(2).any(|w| w[0] >= w[1]) {
-        return Err(Error::BadInput(format!(
-            "times must be finite and increasing, got {times:?}"
-        )));
-    }
+    let times = target_times(&args.times, m)?;
     // The per-step hook of Algorithm 1 (line 23): `quality`'s improver (none does nothing).
     let mut hook =
         crate::quality::step_hook::<D, crate::warp::StepInfo>(Improver::new(args.improve));
@@ -135,71 +118,24 @@ where
             out.display()
         )));
     }
-    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
-    let opts = WarpOptions {
-        mode: args.mode,
-        solver: SolverOptions {
-            backend: args.solver,
-            rtol: args.rtol,
-            ..Default::default()
-        },
-        max_halvings: args.max_halvings,
-        max_steps: args.max_steps,
-        ..WarpOptions::default()
-    };
-    let initial = mesh.points.clone();
-    let fields = |m: &Mesh<D>, t: f64| -> Fields {
-        let mut disp = Vec::with_capacity(3 * m.n_points());
-        for (p, q) in m.points.iter().zip(&initial) {
-            for c in 0..3 {
-                disp.push(if c < D { p[c] - q[c] } else { 0.0 });
-            }
-        }
-        let q: Vec<f64> = cell_qualities(m).iter().map(|q| q.q).collect();
-        Fields::default()
-            .point("displacement", disp, 3)
-            .cell("inverse_mean_ratio", q, 1)
-            .at_time(t)
-    };
-    let first = "step_0000.vtu".to_string();
-    io::write_vtu(&out.join(&first), &mesh, &fields(&mesh, times[0]))?;
-    let mut series = vec![(times[0], first.clone())];
-    let mut deformed = vec![(times[0], first)];
-    let mut table: Vec<StepRecord> = Vec::new();
-    let write_index =
-        |series: &[(f64, String)], deformed: &[(f64, String)], table: &[StepRecord]| {
-            io::write_pvd(&out.join("series.pvd"), series)?;
-            io::write_pvd(&out.join("deformed.pvd"), deformed)?;
-            write_text(&out.join("steps.csv"), &step_table_csv(table))?;
-            write_text(&out.join("steps.md"), &step_table_markdown(table))
-        };
-    write_index(&series, &deformed, &table)?;
+    create_out_dir(out)?;
+    let mut series = Series::start(out, &mesh, times)?;
     let quiet = args.quiet;
     let result = warp(
         &mut mesh,
         &part,
         &targets,
-        &opts,
+        &warp_options(args),
         &mut hook,
         &mut |rec, raw, improved| {
-            let s = rec.info.to;
-            let k = (s.floor() as usize).min(m - 1);
-            let t = times[k] + (s - k as f64) * (times[k + 1] - times[k]);
-            let name = format!("deformed_{:04}.vtu", rec.info.step);
-            io::write_vtu(&out.join(&name), raw, &fields(raw, t))?;
-            deformed.push((t, name));
-            let name = format!("series_{:04}.vtu", rec.info.step);
-            io::write_vtu(&out.join(&name), improved, &fields(improved, t))?;
-            series.push((t, name));
-            table.push(rec.clone());
-            write_index(&series, &deformed, &table)?;
+            series.add(rec, raw, improved)?;
             if !quiet {
                 eprintln!(
                     "step {:4}: target {} at {:.6} (fraction {:.3e}, {} halvings, {} CG \
                      iterations), inverse mean ratio max {:.4e} -> {:.4e}",
                     rec.info.step,
                     rec.info.target,
-                    s,
+                    rec.info.to,
                     rec.info.fraction,
                     rec.info.halvings,
                     rec.info.solve.iterations,
@@ -231,8 +167,125 @@ where
     }
 }
 
-fn write_text(path: &Path, text: &str) -> Result<()> {
-    io::write_atomic(path, |w| w.write_all(text.as_bytes()))
+/// The time of the initial mesh and of each of the `m` targets: `--times` as given (with or
+/// without the initial time), or 0, 1, ..., m.
+fn target_times(given: &[f64], m: usize) -> Result<Vec<f64>> {
+    let times: Vec<f64> = match given.len() {
+        0 => (0..=m).map(|k| k as f64).collect(),
+        n if n == m => std::iter::once(0.0).chain(given.iter().copied()).collect(),
+        n if n == m + 1 => given.to_vec(),
+        n => {
+            return Err(Error::BadInput(format!(
+                "--times has {n} values for {m} targets (give {m}, or {} with the initial \
+                 time first)",
+                m + 1
+            )))
+        }
+    };
+    if times.iter().any(|t| !t.is_finite()) || times.windows(2).any(|w| w[0] >= w[1]) {
+        return Err(Error::BadInput(format!(
+            "times must be finite and increasing, got {times:?}"
+        )));
+    }
+    Ok(times)
+}
+
+/// The warp options of the command line; the rest are the library's defaults.
+fn warp_options(args: &Args) -> WarpOptions {
+    WarpOptions {
+        mode: args.mode,
+        solver: SolverOptions {
+            backend: args.solver,
+            rtol: args.rtol,
+            ..Default::default()
+        },
+        max_halvings: args.max_halvings,
+        max_steps: args.max_steps,
+        ..WarpOptions::default()
+    }
+}
+
+/// The output series as it grows: the meshes after each step's improvement (`series.pvd`), the
+/// meshes straight out of FEMWARP (`deformed.pvd`) and the step table, rewritten after every
+/// step so that a failed run leaves its valid steps.
+struct Series<'a, const D: usize> {
+    /// The output folder.
+    out: &'a Path,
+    /// The initial positions, for the displacement.
+    initial: Vec<Point<D>>,
+    /// The time of the initial mesh and of each target.
+    times: Vec<f64>,
+    /// `(time, file)` of the improved meshes.
+    series: Vec<(f64, String)>,
+    /// `(time, file)` of the meshes before improvement.
+    deformed: Vec<(f64, String)>,
+    /// The accepted steps.
+    table: Vec<StepRecord>,
+}
+
+impl<'a, const D: usize> Series<'a, D>
+where
+    Dim<D>: Dimension<D>,
+{
+    /// Writes the initial mesh as step 0 of both series, and the indexes.
+    fn start(out: &'a Path, mesh: &Mesh<D>, times: Vec<f64>) -> Result<Self> {
+        let mut s = Series {
+            out,
+            initial: mesh.points.clone(),
+            times,
+            series: Vec::new(),
+            deformed: Vec::new(),
+            table: Vec::new(),
+        };
+        let first = "step_0000.vtu".to_string();
+        let t0 = s.times[0];
+        io::write_vtu(&out.join(&first), mesh, &s.fields(mesh, t0))?;
+        s.series.push((t0, first.clone()));
+        s.deformed.push((t0, first));
+        s.write_index()?;
+        Ok(s)
+    }
+
+    /// The point displacement from the initial mesh and the cell quality, at time `t`.
+    fn fields(&self, m: &Mesh<D>, t: f64) -> Fields {
+        let mut disp = Vec::with_capacity(3 * m.n_points());
+        for (p, q) in m.points.iter().zip(&self.initial) {
+            for c in 0..3 {
+                disp.push(if c < D { p[c] - q[c] } else { 0.0 });
+            }
+        }
+        let q: Vec<f64> = cell_qualities(m).iter().map(|q| q.q).collect();
+        Fields::default()
+            .point("displacement", disp, 3)
+            .cell("inverse_mean_ratio", q, 1)
+            .at_time(t)
+    }
+
+    /// Writes an accepted step's two meshes at its time (interpolated between the targets'
+    /// times) and the indexes.
+    fn add(&mut self, rec: &StepRecord, raw: &Mesh<D>, improved: &Mesh<D>) -> Result<()> {
+        let s = rec.info.to;
+        let m = self.times.len() - 1;
+        let k = (s.floor() as usize).min(m - 1);
+        let t = self.times[k] + (s - k as f64) * (self.times[k + 1] - self.times[k]);
+        let name = format!("deformed_{:04}.vtu", rec.info.step);
+        io::write_vtu(&self.out.join(&name), raw, &self.fields(raw, t))?;
+        self.deformed.push((t, name));
+        let name = format!("series_{:04}.vtu", rec.info.step);
+        io::write_vtu(&self.out.join(&name), improved, &self.fields(improved, t))?;
+        self.series.push((t, name));
+        self.table.push(rec.clone());
+        self.write_index()
+    }
+
+    /// Rewrites `series.pvd`, `deformed.pvd` and the step table (`steps.csv`, `steps.md`).
+    fn write_index(&self) -> Result<()> {
+        let out = self.out;
+        io::write_pvd(&out.join("series.pvd"), &self.series)?;
+        io::write_pvd(&out.join("deformed.pvd"), &self.deformed)?;
+        write_text(&out.join("steps.csv"), &step_table_csv(&self.table))?;
+        write_text(&out.join("steps.md"), &step_table_markdown(&self.table))
+    }
 }
 
 /// The target positions of the prescribed vertices (partition order) from a CSV table or a

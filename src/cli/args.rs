@@ -1,0 +1,186 @@
+//! What several commands share: the parsers of voxel sizes and seeds, the checks that keep an
+//! output off the inputs, the output folder and text files, and the Chan-Vese options.
+
+use std::path::Path;
+
+use crate::image::Volume;
+use crate::levelset::{self, ChanVeseParams, ChanVeseResult, InitLevelSet};
+use crate::{Error, Result};
+
+/// Splits `s` at commas and parses each part.
+fn parse_list<T: std::str::FromStr>(s: &str) -> std::result::Result<Vec<T>, String>
+where
+    T::Err: std::fmt::Display,
+{
+    s.split(',')
+        .map(|x| x.trim().parse::<T>().map_err(|e| format!("'{x}': {e}")))
+        .collect()
+}
+
+/// Parses a voxel size `sx,sy[,sz]` (positive numbers; `sz` defaults to 1).
+pub(crate) fn parse_spacing(s: &str) -> std::result::Result<[f64; 3], String> {
+    let v: Vec<f64> = parse_list(s)?;
+    if !(2..=3).contains(&v.len()) || v.iter().any(|&x| !(x.is_finite() && x > 0.0)) {
+        return Err("expected 2 or 3 positive numbers, e.g. 0.5,0.5 or 0.5,0.5,2".into());
+    }
+    Ok([v[0], v[1], v.get(2).copied().unwrap_or(1.0)])
+}
+
+/// Parses a voxel size `s` (the same along every axis) or `sx,sy,sz` (positive numbers).
+pub(crate) fn parse_spacing_one_or_three(s: &str) -> std::result::Result<[f64; 3], String> {
+    let v: Vec<f64> = parse_list(s)?;
+    if !(v.len() == 1 || v.len() == 3) || v.iter().any(|&x| !(x.is_finite() && x > 0.0)) {
+        return Err("expected 1 or 3 positive numbers, e.g. 0.5 or 0.5,0.5,2".into());
+    }
+    Ok(if v.len() == 1 {
+        [v[0]; 3]
+    } else {
+        [v[0], v[1], v[2]]
+    })
+}
+
+/// Parses a voxel index `i,j` or `i,j,k` (`k` defaults to 0).
+pub(crate) fn parse_seed(s: &str) -> std::result::Result<[usize; 3], String> {
+    let v: Vec<usize> = parse_list(s)?;
+    if !(2..=3).contains(&v.len()) {
+        return Err("expected i,j or i,j,k (voxel indices)".into());
+    }
+    Ok([v[0], v[1], v.get(2).copied().unwrap_or(0)])
+}
+
+/// Whether two paths name the same file: the same canonical path, or (when either does not
+/// exist yet) the same path as written.
+pub(crate) fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => a == b,
+    }
+}
+
+/// Whether two paths name the same existing file.
+pub(crate) fn same_existing_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    }
+}
+
+/// Refuses to write over an input.
+pub(crate) fn check_not_input(out: &Path, inputs: &[&Path]) -> Result<()> {
+    if inputs.iter().any(|i| same_file(out, i)) {
+        return Err(Error::BadInput(format!(
+            "{}: output would overwrite an input",
+            out.display()
+        )));
+    }
+    Ok(())
+}
+
+/// The lower-case file name (`nii.gz`, `vtk.gz` and the like kept whole).
+pub(crate) fn lower_name(p: &Path) -> String {
+    p.file_name()
+        .map(|n| n.to_string_lossy().to_lowercase())
+        .unwrap_or_default()
+}
+
+/// Creates the output folder (and its parents) if missing.
+pub(crate) fn create_out_dir(out: &Path) -> Result<()> {
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))
+}
+
+/// Writes `text` atomically (temporary name, then rename).
+pub(crate) fn write_text(path: &Path, text: &str) -> Result<()> {
+    crate::io::write_atomic(path, |w| w.write_all(text.as_bytes()))
+}
+
+/// Chan-Vese options, shared by `segment` and `boundary`; the defaults are
+/// [`ChanVeseParams::default`]'s.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ChanVeseArgs {
+    /// Segment with Chan-Vese (eq. (2)-(3), scikit-image's scheme) instead of a threshold.
+    #[arg(long)]
+    pub chan_vese: bool,
+    /// Chan-Vese: weight of the contour length.
+    #[arg(long, default_value_t = ChanVeseParams::default().mu)]
+    pub mu: f64,
+    /// Chan-Vese: weight of the inside area.
+    #[arg(long, default_value_t = ChanVeseParams::default().nu)]
+    pub nu: f64,
+    /// Chan-Vese: weight of the inside fit.
+    #[arg(long, default_value_t = ChanVeseParams::default().lambda1)]
+    pub lambda1: f64,
+    /// Chan-Vese: weight of the outside fit.
+    #[arg(long, default_value_t = ChanVeseParams::default().lambda2)]
+    pub lambda2: f64,
+    /// Chan-Vese: width of the regularised delta.
+    #[arg(long, default_value_t = ChanVeseParams::default().epsilon)]
+    pub epsilon: f64,
+    /// Chan-Vese: time step.
+    #[arg(long, default_value_t = ChanVeseParams::default().dt)]
+    pub dt: f64,
+    /// Chan-Vese: stop when the RMS change per iteration is at most this.
+    #[arg(long, default_value_t = ChanVeseParams::default().tol)]
+    pub tol: f64,
+    /// Chan-Vese: iteration limit.
+    #[arg(long, default_value_t = ChanVeseParams::default().max_num_iter)]
+    pub max_iter: usize,
+    /// Chan-Vese start: scikit-image's checkerboard, or the threshold segmentation.
+    #[arg(long, value_enum, default_value_t = CvInit::Checkerboard)]
+    pub init: CvInit,
+}
+
+/// Chan-Vese starting level set on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CvInit {
+    /// `sin(pi x / 5) sin(pi y / 5) (sin(pi z / 5))`.
+    Checkerboard,
+    /// The threshold (or Otsu) segmentation's mask.
+    Threshold,
+}
+
+impl ChanVeseArgs {
+    /// The library parameters.
+    pub fn params(&self) -> ChanVeseParams {
+        ChanVeseParams {
+            mu: self.mu,
+            nu: self.nu,
+            lambda1: self.lambda1,
+            lambda2: self.lambda2,
+            epsilon: self.epsilon,
+            dt: self.dt,
+            tol: self.tol,
+            max_num_iter: self.max_iter,
+        }
+    }
+
+    /// Runs Chan-Vese on `img`, starting from `threshold_mask()` when asked.
+    pub fn run(
+        &self,
+        img: &Volume,
+        threshold_mask: impl FnOnce() -> Result<Volume>,
+    ) -> Result<ChanVeseResult> {
+        let init = match self.init {
+            CvInit::Checkerboard => InitLevelSet::Checkerboard,
+            CvInit::Threshold => InitLevelSet::Mask(threshold_mask()?),
+        };
+        levelset::chan_vese(img, &self.params(), &init)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spacings_and_seeds_parse() {
+        assert_eq!(parse_spacing("0.5,0.5").unwrap(), [0.5, 0.5, 1.0]);
+        assert_eq!(parse_spacing("1,2,3").unwrap(), [1.0, 2.0, 3.0]);
+        assert!(parse_spacing("1").is_err());
+        assert!(parse_spacing("1,-2").is_err());
+        assert_eq!(parse_spacing_one_or_three("0.5").unwrap(), [0.5; 3]);
+        assert!(parse_spacing_one_or_three("1,2").is_err());
+        assert_eq!(parse_seed("3,4").unwrap(), [3, 4, 0]);
+        assert!(parse_seed("3").is_err());
+        assert!(parse_seed("a,b").unwrap_err().starts_with("'a'"));
+    }
+}
