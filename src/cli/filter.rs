@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use crate::image;
 use crate::io::VolumeReadOptions as ReadOptions;
+use crate::io::{self};
 use crate::{Error, Result};
 
 /// Arguments of `ventrack filter`. The output format follows its name (`.png` for 2D,
@@ -25,12 +26,12 @@ pub struct Args {
 
 /// Runs `ventrack filter`.
 pub fn run(a: Args) -> Result<()> {
-    super::segment::check_not_input(&a.out, &[&a.input])?;
-    let vol = image::read_volume(&a.input, &ReadOptions::default())?;
+    super::args::check_not_input(&a.out, &[&a.input])?;
+    let vol = io::read_volume(&a.input, &ReadOptions::default())?;
     let out = match (a.mean, a.median) {
         (Some(k), None) => image::mean_filter(&vol, k)?,
         (None, Some(k)) => image::median_filter(&vol, k)?,
         _ => return Err(Error::BadInput("give --mean K or --median K".into())),
     };
-    image::write_volume(&a.out, &out, "image")
+    io::write_volume(&a.out, &out, "image")
 }

@@ -2,8 +2,9 @@
 
 use std::path::PathBuf;
 
+use super::args::{check_not_input, parse_spacing, write_text};
 use crate::image::{self, RegisterParams, TransformKind};
-use crate::io::VolumeReadOptions as ReadOptions;
+use crate::io::{self, VolumeReadOptions as ReadOptions};
 use crate::{Error, Result};
 
 /// Arguments of `ventrack register`.
@@ -30,7 +31,7 @@ pub struct Args {
     #[arg(long)]
     pub levels: Option<usize>,
     /// Voxel size sx,sy[,sz] in mm for formats that carry none (PNG, TIFF); default 1.
-    #[arg(long, value_parser = super::segment::parse_spacing)]
+    #[arg(long, value_parser = parse_spacing)]
     pub spacing: Option<[f64; 3]>,
     /// Print nothing but errors.
     #[arg(long, short)]
@@ -39,13 +40,13 @@ pub struct Args {
 
 /// Runs `ventrack register`.
 pub fn run(a: Args) -> Result<()> {
-    super::segment::check_not_input(&a.out, &[&a.fixed, &a.moving])?;
+    check_not_input(&a.out, &[&a.fixed, &a.moving])?;
     if let Some(t) = &a.transform {
-        super::segment::check_not_input(t, &[&a.fixed, &a.moving])?;
+        check_not_input(t, &[&a.fixed, &a.moving])?;
     }
     let opts = ReadOptions { spacing: a.spacing };
-    let fixed = image::read_volume(&a.fixed, &opts)?;
-    let moving = image::read_volume(&a.moving, &opts)?;
+    let fixed = io::read_volume(&a.fixed, &opts)?;
+    let moving = io::read_volume(&a.moving, &opts)?;
     if fixed.is_2d() != moving.is_2d() {
         return Err(Error::bad_file(
             &a.moving,
@@ -64,7 +65,7 @@ pub fn run(a: Args) -> Result<()> {
     let r = image::register(&fixed, &moving, &params)?;
     let bg = moving.data.iter().fold(f32::INFINITY, |x, &y| x.min(y));
     let out = image::resample(&moving, &fixed, &r.transform, bg);
-    image::write_volume(&a.out, &out, "image")?;
+    io::write_volume(&a.out, &out, "image")?;
     let t = &r.transform;
     let m = &t.matrix;
     if let Some(p) = &a.transform {
@@ -82,9 +83,7 @@ pub fn run(a: Args) -> Result<()> {
         });
         let text = serde_json::to_string_pretty(&json)
             .map_err(|e| Error::Failed(format!("JSON encoding failed: {e}")))?;
-        let tmp = p.with_extension("tmp");
-        std::fs::write(&tmp, text + "\n").map_err(|e| Error::io(p, e))?;
-        std::fs::rename(&tmp, p).map_err(|e| Error::io(p, e))?;
+        write_text(p, &(text + "\n"))?;
     }
     if !a.quiet {
         println!(

@@ -29,8 +29,3 @@ pub use volume::Volume;
 
 // Transition: the image file formats moved to `crate::io`. These old paths remain only for the
 // callers that still name them `image::...` in their code; drop them once those use `io::...`.
-#[doc(hidden)]
-pub use crate::io::{
-    read_volume, write_mask, write_mask_png, write_png, write_volume, write_vti, write_vti_arrays,
-    VolumeReadOptions as ReadOptions,
-};
