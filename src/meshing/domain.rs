@@ -2,8 +2,9 @@
 //! consistently nested before any triangulation is attempted, so that bad input gives a clear
 //! error instead of a panic deep inside the triangulator.
 
+use super::MeshingError;
 use crate::geometry::{Point, Surface};
-use crate::{Error, Result};
+use crate::Result;
 use robust::{orient2d, Coord};
 
 /// A validated planar domain: the loops of a [`Surface<2>`] with their nesting.
@@ -84,8 +85,9 @@ fn inside(points: &[Point<2>], l: &[u32], p: &Point<2>) -> bool {
     c
 }
 
-fn fmt_point(p: &Point<2>) -> String {
-    format!("({:.6}, {:.6})", p[0], p[1])
+/// A point's coordinates, for a message.
+fn xy(p: &Point<2>) -> [f64; 2] {
+    [p[0], p[1]]
 }
 
 impl Domain {
@@ -98,7 +100,7 @@ impl Domain {
         let pts = &surface.points;
         let n = pts.len();
         if n == 0 || surface.facets.is_empty() {
-            return Err(Error::BadInput("the boundary is empty".into()));
+            return Err(MeshingError::EmptyBoundary.into());
         }
         let (mut outdeg, mut indeg) = (vec![0u32; n], vec![0u32; n]);
         for f in surface.facets.chunks_exact(2) {
@@ -107,24 +109,24 @@ impl Domain {
         }
         for p in 0..n {
             if outdeg[p] != 1 || indeg[p] != 1 {
-                return Err(Error::BadInput(format!(
-                    "the boundary is not made of closed loops: point {p} at {} has {} incoming and {} outgoing segments (expected 1 and 1: an open polyline, a branch or an unused point)",
-                    fmt_point(&pts[p]),
-                    indeg[p],
-                    outdeg[p]
-                )));
+                return Err(MeshingError::PointNotOnOneLoop {
+                    point: p,
+                    at: xy(&pts[p]),
+                    incoming: indeg[p],
+                    outgoing: outdeg[p],
+                }
+                .into());
             }
         }
-        let loops = surface
-            .loops()
-            .ok_or_else(|| Error::BadInput("the boundary is not made of closed loops".into()))?;
+        let loops = surface.loops().ok_or(MeshingError::NotClosedLoops)?;
         let mut loop_of = vec![0u32; n];
         for (k, l) in loops.iter().enumerate() {
             if l.len() < 3 {
-                return Err(Error::BadInput(format!(
-                    "boundary loop {k} has only {} points (at least 3 needed)",
-                    l.len()
-                )));
+                return Err(MeshingError::ShortLoop {
+                    loop_index: k,
+                    points: l.len(),
+                }
+                .into());
             }
             for &p in l {
                 loop_of[p as usize] = k as u32;
@@ -138,12 +140,12 @@ impl Domain {
         });
         for w in order.windows(2) {
             if pts[w[0] as usize] == pts[w[1] as usize] {
-                return Err(Error::BadInput(format!(
-                    "boundary points {} and {} are the same point {}",
-                    w[0].min(w[1]),
-                    w[0].max(w[1]),
-                    fmt_point(&pts[w[0] as usize])
-                )));
+                return Err(MeshingError::RepeatedPoint {
+                    first: w[0].min(w[1]),
+                    second: w[0].max(w[1]),
+                    at: xy(&pts[w[0] as usize]),
+                }
+                .into());
             }
         }
         Self::check_crossings(pts, &loops, &loop_of)?;
@@ -175,17 +177,22 @@ impl Domain {
         for k in 0..loops.len() {
             let ccw = areas[k] > 0.0;
             if depth[k] % 2 == 0 && !ccw {
-                return Err(Error::BadInput(if depth[k] == 0 {
-                    format!("boundary loop {k} is clockwise (a hole) but lies outside every outer boundary (outer boundaries run counter-clockwise)")
+                return Err(if depth[k] == 0 {
+                    MeshingError::HoleOutside { loop_index: k }
                 } else {
-                    format!("boundary loop {k} is clockwise (a hole) but lies inside hole {}: a loop inside a hole must be counter-clockwise", parent[k])
-                }));
+                    MeshingError::HoleInHole {
+                        loop_index: k,
+                        hole: parent[k],
+                    }
+                }
+                .into());
             }
             if depth[k] % 2 == 1 && ccw {
-                return Err(Error::BadInput(format!(
-                    "boundary loop {k} is counter-clockwise (an outer boundary) but lies inside outer boundary {}: holes must run clockwise",
-                    parent[k]
-                )));
+                return Err(MeshingError::OuterInOuter {
+                    loop_index: k,
+                    outer: parent[k],
+                }
+                .into());
             }
         }
         Ok(Domain {
@@ -263,23 +270,14 @@ impl Domain {
                         segments_intersect(p1, p2, q1, q2)
                     };
                     if bad {
-                        let (lp, lq) = (loop_of[p[0] as usize], loop_of[q[0] as usize]);
-                        let what = if lp == lq {
-                            format!("boundary loop {lp} intersects itself")
-                        } else {
-                            format!("boundary loops {} and {} cross", lp.min(lq), lp.max(lq))
-                        };
-                        return Err(Error::BadInput(format!(
-                            "{what}: segment {}-{} {}-{} meets segment {}-{} {}-{}",
-                            p[0],
-                            p[1],
-                            fmt_point(p1),
-                            fmt_point(p2),
-                            q[0],
-                            q[1],
-                            fmt_point(q1),
-                            fmt_point(q2)
-                        )));
+                        return Err(MeshingError::SegmentsMeet {
+                            loops: [loop_of[p[0] as usize], loop_of[q[0] as usize]],
+                            p,
+                            p_at: [xy(p1), xy(p2)],
+                            q,
+                            q_at: [xy(q1), xy(q2)],
+                        }
+                        .into());
                     }
                 }
             }

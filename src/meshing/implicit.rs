@@ -2,6 +2,7 @@
 //! analytic shapes (exact, for tests) and grid volumes (trilinear, in practice) feed the same
 //! mesher.
 
+use super::MeshingError;
 use crate::geometry::Point;
 use crate::image::Volume;
 use nalgebra::Matrix3;
@@ -139,26 +140,19 @@ impl<'a> GridLevelSet<'a> {
     /// singular direction matrix or a non-positive spacing.
     pub fn new(vol: &'a Volume) -> crate::Result<Self> {
         if vol.is_empty() || vol.dims.iter().any(|&n| n < 2) {
-            return Err(crate::Error::BadInput(format!(
-                "a 3D level set needs at least 2 voxels along each axis, got {:?}",
-                vol.dims
-            )));
+            return Err(MeshingError::GridTooSmall { dims: vol.dims }.into());
         }
         if vol.data.len() != vol.dims.iter().product::<usize>() {
-            return Err(crate::Error::BadInput(
-                "volume data length does not match its dimensions".into(),
-            ));
+            return Err(MeshingError::DataLength.into());
         }
         if vol.spacing.iter().any(|&s| !(s > 0.0 && s.is_finite())) {
-            return Err(crate::Error::BadInput(format!(
-                "volume spacing must be positive, got {:?}",
-                vol.spacing
-            )));
+            return Err(MeshingError::BadSpacing {
+                spacing: vol.spacing,
+            }
+            .into());
         }
         let m = vol.direction * Matrix3::from_diagonal(&Point::<3>::from(vol.spacing));
-        let inv = m
-            .try_inverse()
-            .ok_or_else(|| crate::Error::BadInput("volume direction matrix is singular".into()))?;
+        let inv = m.try_inverse().ok_or(MeshingError::SingularDirection)?;
         let hmin = vol.spacing.iter().cloned().fold(f64::INFINITY, f64::min);
         Ok(GridLevelSet { vol, inv, hmin })
     }
@@ -249,15 +243,11 @@ pub fn volume_level_set(vol: &Volume) -> crate::Result<std::borrow::Cow<'_, Volu
     }
     let inside = vol.data.iter().filter(|&&v| v > 0.5).count();
     if inside == 0 {
-        return Err(crate::Error::BadInput(
-            "the mask is empty: no voxel is inside".into(),
-        ));
+        return Err(MeshingError::EmptyMask.into());
     }
     crate::levelset::signed_distance(vol)
         .map(std::borrow::Cow::Owned)
-        .ok_or_else(|| {
-            crate::Error::BadInput("the mask is full: every voxel is inside, no boundary".into())
-        })
+        .ok_or_else(|| MeshingError::FullMask.into())
 }
 
 #[cfg(test)]

@@ -1,7 +1,7 @@
 //! Mesh generation: 2D constrained Delaunay with refinement, 3D tetrahedra from a level set.
 
 mod error;
-pub use error::MeshingError;
+pub use error::{MeshingError, OpenEdges};
 
 /// Region label of brain tissue.
 pub const TISSUE: i32 = 0;

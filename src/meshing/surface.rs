@@ -15,9 +15,10 @@
 //! stays monotone across the band's edge).
 
 use super::intersect::self_intersections;
+use super::{MeshingError, OpenEdges};
 use crate::geometry::{Point, Surface};
 use crate::image::Volume;
-use crate::{Error, Result};
+use crate::Result;
 use rayon::prelude::*;
 
 /// The most voxels [`surface_level_set`] allocates (256 MB of `f32`).
@@ -83,10 +84,10 @@ fn edge_use(s: &Surface<3>) -> EdgeUse {
 /// order (the file's).
 pub fn check_surface(s: &Surface<3>) -> Result<()> {
     if s.n_facets() < 4 {
-        return Err(Error::BadInput(format!(
-            "the surface is not closed: it has {} triangle(s), a closed surface at least 4",
-            s.n_facets()
-        )));
+        return Err(MeshingError::TooFewTriangles {
+            triangles: s.n_facets(),
+        }
+        .into());
     }
     let EdgeUse {
         open,
@@ -94,58 +95,32 @@ pub fn check_surface(s: &Surface<3>) -> Result<()> {
         first_open,
         first_many,
     } = edge_use(s);
-    let pt = |v: u32| fmt_point(&s.points[v as usize]);
-    let mut what = Vec::new();
-    if let Some((a, b, t)) = first_open {
-        what.push(format!(
-            "{open} edge(s) belong to one triangle only (e.g. the edge {} - {} of triangle {t})",
-            pt(a),
-            pt(b)
-        ));
-    }
-    if let Some(((a, b, t), k)) = first_many {
-        what.push(format!(
-            "{many} edge(s) are shared by more than two triangles (e.g. the edge {} - {} of \
-             triangle {t} and {} others)",
-            pt(a),
-            pt(b),
-            k - 1
-        ));
-    }
-    if !what.is_empty() {
-        return Err(Error::BadInput(format!(
-            "the surface is not closed: every edge must be shared by exactly two triangles, but \
-             {} (triangles counted from 0)",
-            what.join(", and ")
-        )));
+    let pt = |v: u32| xyz(&s.points[v as usize]);
+    if first_open.is_some() || first_many.is_some() {
+        return Err(MeshingError::SurfaceNotClosed(Box::new(OpenEdges {
+            open,
+            open_edge: first_open.map(|(a, b, t)| (pt(a), pt(b), t as usize)),
+            many,
+            many_edge: first_many.map(|((a, b, t), k)| (pt(a), pt(b), t as usize, k - 1)),
+        }))
+        .into());
     }
     let r = self_intersections(s);
     if let Some(c) = r.first {
-        return Err(Error::BadInput(format!(
-            "the surface intersects itself: triangles {} and {} (counted from 0) meet at {}; {} \
-             pair(s) of triangles intersect in all",
-            c.a,
-            c.b,
-            fmt_point(&c.point),
-            r.pairs
-        )));
+        return Err(MeshingError::SelfIntersecting {
+            a: c.a,
+            b: c.b,
+            at: xyz(&c.point),
+            pairs: r.pairs,
+        }
+        .into());
     }
     Ok(())
 }
 
-fn fmt_point(p: &Point<3>) -> String {
-    format!("({}, {}, {})", fmt_num(p.x), fmt_num(p.y), fmt_num(p.z))
-}
-
-/// Up to 6 decimals, without trailing zeros.
-fn fmt_num(x: f64) -> String {
-    let s = format!("{x:.6}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" {
-        "0".into()
-    } else {
-        s.into()
-    }
+/// A point's coordinates, for a message.
+fn xyz(p: &Point<3>) -> [f64; 3] {
+    [p.x, p.y, p.z]
 }
 
 /// The signed distance of a closed triangle surface (negative inside) on a grid of voxel size
@@ -157,9 +132,7 @@ fn fmt_num(x: f64) -> String {
 pub fn surface_level_set(s: &Surface<3>, h: f64, band: f64, pad: usize) -> Result<Volume> {
     let pad = pad.max(1);
     if !(h > 0.0 && h.is_finite() && band > 0.0 && band.is_finite()) {
-        return Err(Error::BadInput(format!(
-            "surface level set: need a positive voxel size and band, got {h} and {band}"
-        )));
+        return Err(MeshingError::SurfaceGridParameters { h, band }.into());
     }
     check_surface(s)?;
     let (mut lo, mut hi) = (s.points[0], s.points[0]);
@@ -177,10 +150,7 @@ pub fn surface_level_set(s: &Surface<3>, h: f64, band: f64, pad: usize) -> Resul
     }
     let total = dims.iter().try_fold(1usize, |acc, &n| acc.checked_mul(n));
     if total.is_none_or(|t| t > MAX_SURFACE_GRID_VOXELS) {
-        return Err(Error::BadInput(format!(
-            "surface level set: a grid of {dims:?} voxels of size {h} is too large (at most \
-             {MAX_SURFACE_GRID_VOXELS}); use a larger size"
-        )));
+        return Err(MeshingError::SurfaceGridTooLarge { dims, h }.into());
     }
     let [nx, ny, nz] = dims;
     let tri = |f: usize| -> [Point<3>; 3] {
@@ -251,12 +221,12 @@ pub fn surface_level_set(s: &Surface<3>, h: f64, band: f64, pad: usize) -> Resul
         let xs = &cross[c..e];
         if xs.len() % 2 == 1 {
             let (j, k) = (line % ny, line / ny);
-            return Err(Error::BadInput(format!(
-                "the surface is not watertight: the line y = {}, z = {} crosses it {} times",
-                coord(1, j),
-                coord(2, k),
-                xs.len()
-            )));
+            return Err(MeshingError::NotWatertight {
+                y: coord(1, j),
+                z: coord(2, k),
+                crossings: xs.len(),
+            }
+            .into());
         }
         let row = &mut inside[line * nx..(line + 1) * nx];
         let mut q = 0;
@@ -313,9 +283,8 @@ pub fn surface_level_set(s: &Surface<3>, h: f64, band: f64, pad: usize) -> Resul
     let mut vol = Volume::filled(dims, 0.0);
     vol.spacing = [h; 3];
     vol.origin = origin;
-    let far = crate::levelset::signed_distance_of(&inside, &vol).ok_or_else(|| {
-        Error::BadInput("the surface encloses no voxel of the grid: use a smaller size".into())
-    })?;
+    let far =
+        crate::levelset::signed_distance_of(&inside, &vol).ok_or(MeshingError::EnclosesNoVoxel)?;
     let bandf = band as f32;
     for (((v, &d), &ins), &fv) in vol.data.iter_mut().zip(&d2).zip(&inside).zip(&far.data) {
         let mag = if d.is_finite() {

@@ -18,9 +18,9 @@
 //! meshed too as region [`CSF`] (1), conforming to the tissue along the ventricle boundary.
 
 use super::domain::Domain;
-use super::{RegionMode, CSF, TISSUE};
+use super::{MeshingError, RegionMode, CSF, TISSUE};
 use crate::geometry::{simplex_angles, Mesh, Point, Surface};
-use crate::{Error, Result};
+use crate::Result;
 use spade::handles::FixedVertexHandle;
 use spade::{
     AngleLimit, ConstrainedDelaunayTriangulation, DelaunayTriangulation, HasPosition, Point2,
@@ -232,16 +232,17 @@ fn refine_region(
         .map(|s| [s[0] as usize, s[1] as usize])
         .collect();
     let mut conflict = None;
-    let mut cdt: Cdt = Cdt::try_bulk_load_cdt(verts, edges, |e| conflict = Some(e))
-        .map_err(|e| Error::BadInput(format!("the boundary cannot be triangulated: {e}")))?;
+    let mut cdt: Cdt =
+        Cdt::try_bulk_load_cdt(verts, edges, |e| conflict = Some(e)).map_err(|e| {
+            MeshingError::CannotTriangulate {
+                message: e.to_string(),
+            }
+        })?;
     if let Some(e) = conflict {
-        return Err(Error::BadInput(format!(
-            "boundary segments meet: the segment {}-{} crosses another",
-            e[0], e[1]
-        )));
+        return Err(MeshingError::SegmentCrossesAnother { a: e[0], b: e[1] }.into());
     }
     if cdt.num_vertices() != n {
-        return Err(Error::BadInput("the boundary has repeated points".into()));
+        return Err(MeshingError::RepeatedBoundaryPoints.into());
     }
     let a_cap = if opts.grade > 0.0 {
         TriangulateOptions::area_for_size(size.h0 + opts.grade * far)
@@ -262,11 +263,11 @@ fn refine_region(
         passes += 1;
         let result = cdt.refine(params.clone());
         if !result.refinement_complete || cdt.num_vertices() >= opts.max_vertices {
-            return Err(Error::Failed(format!(
-                "mesh refinement stopped at the vertex limit ({} vertices, limit {}): ask for a larger size, a smaller minimum angle or a higher limit",
-                cdt.num_vertices(),
-                opts.max_vertices
-            )));
+            return Err(MeshingError::VertexLimit {
+                vertices: cdt.num_vertices(),
+                limit: opts.max_vertices,
+            }
+            .into());
         }
         excluded = vec![false; cdt.num_all_faces()];
         for f in &result.excluded_faces {
@@ -316,8 +317,9 @@ fn refine_region(
         }
         splits += midpoints;
         for p in inserts {
-            cdt.insert(p)
-                .map_err(|e| Error::Failed(format!("mesh refinement failed: {e}")))?;
+            cdt.insert(p).map_err(|e| MeshingError::RefinementFailed {
+                message: e.to_string(),
+            })?;
         }
     }
     let triangles: Vec<[u32; 3]> = cdt
@@ -361,9 +363,7 @@ fn refine_region(
                                 }))
                     });
                 let Some(w) = next else {
-                    return Err(Error::Failed(format!(
-                        "lost track of the boundary segment {a}-{b} after refinement"
-                    )));
+                    return Err(MeshingError::LostSegment { a, b }.into());
                 };
                 if w != b {
                     chain.push(w as u32);
@@ -386,27 +386,23 @@ fn refine_region(
 /// Meshes the domain bounded by `surface` (outer loops counter-clockwise, ventricle loops
 /// clockwise) by constrained Delaunay refinement.
 ///
-/// Errors: [`Error::BadInput`] for a boundary that is not a set of simple, non-crossing,
-/// consistently nested and oriented closed loops; [`Error::Failed`] when the vertex limit is hit.
+/// Errors ([`MeshingError`]): bad input (exit code 2) for a boundary that is not a set of
+/// simple, non-crossing, consistently nested and oriented closed loops; a failure (exit code 1)
+/// when the vertex limit is hit.
 pub fn triangulate(surface: &Surface<2>, opts: &TriangulateOptions) -> Result<TriangulateReport> {
     if !(opts.min_angle >= 0.0 && opts.min_angle <= 34.0) {
-        return Err(Error::BadInput(format!(
-            "minimum angle {} is outside [0, 34] degrees (refinement does not terminate above ~34)",
-            opts.min_angle
-        )));
+        return Err(MeshingError::MinAngle {
+            angle: opts.min_angle,
+        }
+        .into());
     }
     if let Some(a) = opts.max_area {
         if !(a > 0.0 && a.is_finite()) {
-            return Err(Error::BadInput(format!(
-                "maximum area {a} must be positive"
-            )));
+            return Err(MeshingError::MaxArea { area: a }.into());
         }
     }
     if !(opts.grade >= 0.0 && opts.grade.is_finite()) {
-        return Err(Error::BadInput(format!(
-            "grade {} must be zero or positive",
-            opts.grade
-        )));
+        return Err(MeshingError::TriangulateGrade { grade: opts.grade }.into());
     }
     let domain = Domain::new(surface)?;
     let pts = &surface.points;
@@ -439,8 +435,11 @@ pub fn triangulate(surface: &Surface<2>, opts: &TriangulateOptions) -> Result<Tr
     };
     let tree = if opts.grade > 0.0 {
         Some(
-            DelaunayTriangulation::<RefVertex>::bulk_load(refv)
-                .map_err(|e| Error::BadInput(format!("bad boundary points: {e}")))?,
+            DelaunayTriangulation::<RefVertex>::bulk_load(refv).map_err(|e| {
+                MeshingError::BadBoundaryPoints {
+                    message: e.to_string(),
+                }
+            })?,
         )
     } else {
         None
@@ -583,9 +582,7 @@ pub fn triangulate(surface: &Surface<2>, opts: &TriangulateOptions) -> Result<Tr
             .with_min_len(4096)
             .find_first(|&c| mesh.cell_det(c) <= 0.0)
     } {
-        return Err(Error::Failed(format!(
-            "internal error: triangle {c} of the refined mesh is not counter-clockwise"
-        )));
+        return Err(MeshingError::NotCounterClockwise { triangle: c }.into());
     }
     mesh.boundary_id = component_labels(np, &boundary_edges);
     let (small_angles, all_prescribed) =
