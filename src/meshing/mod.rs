@@ -47,6 +47,7 @@ mod intersect;
 mod split;
 mod stuffing;
 mod surface;
+mod ventricles;
 
 pub use implicit::{
     ellipsoid, region_reaches_outside, sphere, volume_level_set, Difference, FnLevelSet,
@@ -59,3 +60,4 @@ pub use stuffing::{
     TRANSITION_MAX_DIHEDRAL, TRANSITION_MIN_DIHEDRAL,
 };
 pub use surface::{check_surface, is_closed, surface_level_set, MAX_SURFACE_GRID_VOXELS};
+pub use ventricles::stuff_with_ventricles;
