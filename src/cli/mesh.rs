@@ -7,8 +7,8 @@ use crate::geometry::{simplex_angles, Dim, Dimension, Mesh, Surface};
 use crate::image::{self, ReadOptions, Volume};
 use crate::io::{AnySurface, Fields};
 use crate::meshing::{
-    self, triangulate, Difference, Domain, GridLevelSet, LevelSet, RegionMode, SmallAngleCause,
-    StuffingOptions, TriangulateOptions, TriangulateReport,
+    self, triangulate, Domain, GridLevelSet, RegionMode, SmallAngleCause, StuffingOptions,
+    TriangulateOptions, TriangulateReport,
 };
 use crate::quality::{cell_qualities, QualityStats};
 use crate::{Error, Result};
@@ -488,42 +488,34 @@ fn run_3d(args: &Args, input: Input) -> Result<()> {
         ..Default::default()
     };
     let t0 = Instant::now();
-    let mesh: Mesh<3> = match &args.ventricles {
-        None => meshing::stuff(&outer, &opts).map_err(|e| e.in_file(b))?,
-        Some(vp) => {
-            // The ventricles are sampled with the boundary's lattice spacing.
-            let (vphi, _) = level_set_3d(vp, read_input(vp, args.spacing)?, Some(size))?;
-            let inner = GridLevelSet::new(&vphi).map_err(|e| e.in_file(vp))?;
-            match args.regions {
-                Regions::Holes => {
-                    let d = Difference {
-                        outer: &outer as &dyn LevelSet,
-                        cavity: &inner,
-                    };
-                    meshing::stuff(&d, &opts).map_err(|e| e.in_file(b))?
-                }
-                Regions::Csf => {
-                    // The CSF region is the ventricles inside the tissue's outline: mesh the
-                    // union, so a brain mask that leaves the ventricles out works as well.
-                    let all = meshing::Union(&outer, &inner);
-                    if let Some((x, n)) = meshing::region_reaches_outside(&outer, &vphi) {
-                        return Err(Error::bad_file(
-                            vp,
-                            format!(
-                                "the ventricles reach the outside of the domain ({n} voxel \
-                                 faces, one near ({:.3}, {:.3}, {:.3})): a CSF region must be \
-                                 enclosed by tissue, at any size. Close the brain mask \
-                                 (`ventrack segment --brain-closing R`) or mesh the ventricles \
-                                 as a cavity (`--regions cavity`)",
-                                x.x, x.y, x.z
-                            ),
-                        ));
-                    }
-                    meshing::stuff_regions(&all, &inner, &opts).map_err(|e| e.in_file(b))?
-                }
-            }
-        }
+    // The ventricles are sampled with the boundary's lattice spacing.
+    let vphi = match &args.ventricles {
+        Some(vp) => Some(level_set_3d(vp, read_input(vp, args.spacing)?, Some(size))?.0),
+        None => None,
     };
+    let inner = match (&args.ventricles, &vphi) {
+        (Some(vp), Some(v)) => Some(GridLevelSet::new(v).map_err(|e| e.in_file(vp))?),
+        _ => None,
+    };
+    let regions = match args.regions {
+        Regions::Holes => RegionMode::Holes,
+        Regions::Csf => RegionMode::Csf,
+    };
+    let ventricles = inner.as_ref().zip(vphi.as_ref());
+    let mesh: Mesh<3> = meshing::stuff_with_ventricles(&outer, ventricles, regions, &opts)
+        .map_err(|e| match (e, &args.ventricles) {
+            (Error::Meshing(c @ meshing::MeshingError::CsfReachesOutside { .. }), Some(vp)) => {
+                Error::bad_file(
+                    vp,
+                    format!(
+                        "{c}, at any size. Close the brain mask (`ventrack segment \
+                         --brain-closing R`) or mesh the ventricles as a cavity (`--regions \
+                         cavity`)"
+                    ),
+                )
+            }
+            (e, _) => e.in_file(b),
+        })?;
     let seconds = t0.elapsed().as_secs_f64();
     let stats = stats_with_angles(&mesh);
     write_mesh(&args.out, &mesh)?;
