@@ -251,11 +251,11 @@ pub fn volume_level_set(vol: &Volume) -> crate::Result<std::borrow::Cow<'_, Volu
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
     /// A ball of radius `r` about `c` as a signed distance on a 20^3 grid of spacing 0.5.
-    fn ball_grid(c: Point<3>, r: f64) -> Volume {
+    pub(in crate::meshing) fn ball_grid(c: Point<3>, r: f64) -> Volume {
         let mut v = Volume::filled([20, 20, 20], 0.0);
         v.spacing = [0.5; 3];
         for k in 0..20 {

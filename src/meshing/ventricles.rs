@@ -55,22 +55,8 @@ pub fn stuff_with_ventricles(
 mod tests {
     use super::*;
     use crate::geometry::Point;
+    use crate::meshing::implicit::tests::ball_grid;
     use crate::meshing::{sphere, CSF, TISSUE};
-
-    /// A ball of radius `r` about `c` as a signed distance on a 20^3 grid of spacing 0.5.
-    fn ball_grid(c: Point<3>, r: f64) -> Volume {
-        let mut v = Volume::filled([20, 20, 20], 0.0);
-        v.spacing = [0.5; 3];
-        for k in 0..20 {
-            for j in 0..20 {
-                for i in 0..20 {
-                    let x = v.world([i as f64, j as f64, k as f64]);
-                    v.set(i, j, k, ((x - c).norm() - r) as f32);
-                }
-            }
-        }
-        v
-    }
 
     fn opts() -> StuffingOptions {
         StuffingOptions {
