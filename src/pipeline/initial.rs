@@ -6,8 +6,10 @@ use super::{Segmented, TrackConfig, TrackError};
 use crate::boundary;
 use crate::geometry::{Dim, Dimension, Mesh, Surface};
 use crate::levelset;
-use crate::meshing::{self, GridLevelSet, RegionMode, StuffingOptions, TriangulateOptions};
-use crate::Result;
+use crate::meshing::{
+    self, GridLevelSet, MeshingError, RegionMode, StuffingOptions, TriangulateOptions,
+};
+use crate::{Error, Result};
 
 /// The initial mesh, the boundary surface whose points are carried to the later times, the
 /// mesh vertex of every surface point, and a line for the log.
@@ -80,21 +82,25 @@ impl Mesher<3> for Dim<3> {
             grade: m.grade(3),
             ..StuffingOptions::default()
         };
-        let mesh = match m.regions {
-            RegionMode::Holes => meshing::stuff(&GridLevelSet::new(&t0.domain)?, &opts)?,
-            RegionMode::Csf => {
-                let outer = GridLevelSet::new(&t0.psi)?;
-                if let Some((x, n)) = meshing::region_reaches_outside(&outer, &t0.phi) {
-                    return Err(TrackError::CsfReachesOutside {
-                        faces: n,
-                        near: [x.x, x.y, x.z],
-                    }
-                    .into());
-                }
-                let inner = GridLevelSet::new(&t0.phi)?;
-                meshing::stuff_regions(&outer, &inner, &opts)?
-            }
+        // Holes: the domain level set (the max of both, taken on the grid); CSF: the outer
+        // boundary with the ventricles as a second region.
+        let (outer, inner) = match m.regions {
+            RegionMode::Holes => (GridLevelSet::new(&t0.domain)?, None),
+            RegionMode::Csf => (
+                GridLevelSet::new(&t0.psi)?,
+                Some(GridLevelSet::new(&t0.phi)?),
+            ),
         };
+        let ventricles = inner.as_ref().map(|g| (g, &t0.phi));
+        let mesh =
+            meshing::stuff_with_ventricles(&outer, ventricles, m.regions, &opts).map_err(|e| {
+                match e {
+                    Error::Meshing(MeshingError::CsfReachesOutside { faces, near }) => {
+                        TrackError::CsfReachesOutside { faces, near }.into()
+                    }
+                    e => e,
+                }
+            })?;
         let (surface, vertex_of) = boundary::mesh_boundary(&mesh)?;
         let note = format!(
             "initial mesh (isosurface stuffing, lattice {h:.3}): {} vertices, {} tetrahedra, {} \
