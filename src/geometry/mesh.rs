@@ -1,9 +1,8 @@
 //! [`Mesh`]: a simplicial mesh of dimension `D` with a region label per cell and a
 //! `boundary_id` per point.
 
-use super::{jacobian, simplex::Dimension, Dim, Point};
+use super::{cell_det, is_inverted, jacobian, simplex::Dimension, Dim, Point, UnionFind};
 use crate::error::MeshError;
-use std::collections::HashMap;
 
 /// A conforming simplicial mesh: triangles in 2D, tetrahedra in 3D.
 ///
@@ -99,11 +98,16 @@ where
         x
     }
 
-    /// Jacobian determinant of cell `c` (twice the area, six times the volume).
+    /// Jacobian determinant of cell `c` (twice the area, six times the volume): [`cell_det`].
     #[inline]
     pub fn cell_det(&self, c: usize) -> f64 {
-        let x = self.cell_points(c);
-        <Dim<D>>::det(&jacobian(&x[..D + 1]))
+        cell_det(&self.points, self.cell(c))
+    }
+
+    /// Whether cell `c` is inverted (determinant not positive): [`is_inverted`].
+    #[inline]
+    pub fn is_inverted(&self, c: usize) -> bool {
+        is_inverted(&self.points, self.cell(c))
     }
 
     /// Whether a point is prescribed (`boundary_id > 0`).
@@ -264,41 +268,17 @@ where
     /// (1, 2, ... in order of their smallest vertex index); interior vertices get 0.
     pub fn topological_boundary_ids(&self) -> Vec<u32> {
         let n = self.n_points();
-        let mut parent: Vec<u32> = (0..n as u32).collect();
-        fn find(parent: &mut [u32], mut x: u32) -> u32 {
-            while parent[x as usize] != x {
-                let p = parent[x as usize];
-                parent[x as usize] = parent[p as usize];
-                x = p;
-            }
-            x
-        }
+        let mut sets = UnionFind::new(n);
         let mut on_boundary = vec![false; n];
         for f in self.boundary_facets().chunks_exact(D) {
             for &v in f {
                 on_boundary[v as usize] = true;
             }
             for w in f.windows(2) {
-                let (a, b) = (find(&mut parent, w[0]), find(&mut parent, w[1]));
-                if a != b {
-                    parent[a.max(b) as usize] = a.min(b);
-                }
+                sets.union(w[0], w[1]);
             }
         }
-        let mut label = vec![0u32; n];
-        let mut next = 0u32;
-        let mut root_label: HashMap<u32, u32> = HashMap::new();
-        for v in 0..n {
-            if on_boundary[v] {
-                let r = find(&mut parent, v as u32);
-                let l = *root_label.entry(r).or_insert_with(|| {
-                    next += 1;
-                    next
-                });
-                label[v] = l;
-            }
-        }
-        label
+        sets.labels(&on_boundary)
     }
 
     /// Indices of the prescribed points (`boundary_id > 0`).

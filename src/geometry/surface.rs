@@ -1,7 +1,7 @@
 //! [`Surface`]: the `(D - 1)`-dimensional boundary type, closed polylines in 2D and triangle
 //! surfaces in 3D, with orientation.
 
-use super::{simplex::Dimension, Dim, Point};
+use super::{simplex::Dimension, Dim, Point, UnionFind};
 use crate::error::MeshError;
 
 /// An oriented boundary of dimension `D - 1`: segments (2D) or triangles (3D), stored flat with
@@ -72,15 +72,7 @@ where
         // Each directed (D-2)-face must be cancelled by its reverse.
         let mut faces: Vec<(u32, u32, i8)> = Vec::new();
         for f in self.facets.chunks_exact(D) {
-            if D == 2 {
-                faces.push((f[0], u32::MAX, -1));
-                faces.push((f[1], u32::MAX, 1));
-            } else {
-                for k in 0..3 {
-                    let (a, b) = (f[k], f[(k + 1) % 3]);
-                    faces.push((a.min(b), a.max(b), if a < b { 1 } else { -1 }));
-                }
-            }
+            <Dim<D>>::facet_ridges(f, &mut faces);
         }
         faces.sort_unstable();
         faces
@@ -96,20 +88,7 @@ where
     pub fn enclosed_measure(&self) -> f64 {
         let mut s = 0.0;
         for f in self.facets.chunks_exact(D) {
-            if D == 2 {
-                let (a, b) = (self.points[f[0] as usize], self.points[f[1] as usize]);
-                s += 0.5 * (a[0] * b[1] - b[0] * a[1]);
-            } else {
-                let (a, b, c) = (
-                    self.points[f[0] as usize],
-                    self.points[f[1] as usize],
-                    self.points[f[2] as usize],
-                );
-                // a . (b x c) / 6
-                s += (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
-                    + a[2] * (b[0] * c[1] - b[1] * c[0]))
-                    / 6.0;
-            }
+            s += <Dim<D>>::cone_measure(&self.points, f);
         }
         s
     }
@@ -117,30 +96,17 @@ where
     /// Connected components: a component label (0, 1, ...) per facet, and the count.
     pub fn components(&self) -> (Vec<u32>, usize) {
         let n = self.points.len();
-        let mut parent: Vec<usize> = (0..n).collect();
-        fn find(p: &mut [usize], mut x: usize) -> usize {
-            while p[x] != x {
-                p[x] = p[p[x]];
-                x = p[x];
-            }
-            x
-        }
+        let mut sets = UnionFind::new(n);
         for f in self.facets.chunks_exact(D) {
             for w in f.windows(2) {
-                let (a, b) = (
-                    find(&mut parent, w[0] as usize),
-                    find(&mut parent, w[1] as usize),
-                );
-                if a != b {
-                    parent[a.max(b)] = a.min(b);
-                }
+                sets.union(w[0], w[1]);
             }
         }
         let mut label = vec![u32::MAX; n];
         let mut count = 0;
         let mut out = Vec::with_capacity(self.n_facets());
         for f in self.facets.chunks_exact(D) {
-            let r = find(&mut parent, f[0] as usize);
+            let r = sets.find(f[0]) as usize;
             if label[r] == u32::MAX {
                 label[r] = count as u32;
                 count += 1;

@@ -699,7 +699,11 @@ where
     write_atomic(path, |w| {
         write_head(w, "ventrack surface", "POLYDATA", &surface.points)?;
         let nf = surface.n_facets();
-        let block = if D == 2 { "LINES" } else { "POLYGONS" };
+        use crate::geometry::FacetShape::{Segment, Triangle};
+        let block = match <Dim<D>>::FACET_SHAPE {
+            Segment => "LINES",
+            Triangle => "POLYGONS",
+        };
         writeln!(w, "{block} {nf} {}", nf * (D + 1))?;
         for f in surface.facets.chunks_exact(D) {
             write!(w, "{D}")?;
@@ -733,7 +737,7 @@ fn write_head<const D: usize>(
     writeln!(w, "DATASET {dataset}")?;
     writeln!(w, "POINTS {} double", points.len())?;
     for p in points {
-        let z = if D == 3 { p[2] } else { 0.0 };
+        let z = crate::geometry::to_xyz(p)[2];
         writeln!(w, "{:?} {:?} {:?}", p[0], p[1], z)?;
     }
     Ok(())

@@ -66,10 +66,14 @@ where
     write_atomic(path, |w| {
         writeln!(w, "# ventrack surface")?;
         for p in &surface.points {
-            let z = if D == 3 { p[2] } else { 0.0 };
+            let z = crate::geometry::to_xyz(p)[2];
             writeln!(w, "v {:?} {:?} {:?}", p[0], p[1], z)?;
         }
-        let key = if D == 2 { "l" } else { "f" };
+        use crate::geometry::FacetShape::{Segment, Triangle};
+        let key = match <Dim<D>>::FACET_SHAPE {
+            Segment => "l",
+            Triangle => "f",
+        };
         for f in surface.facets.chunks_exact(D) {
             write!(w, "{key}")?;
             for v in f {

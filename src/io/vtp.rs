@@ -23,10 +23,10 @@ where
         w.write_all(header("PolyData", &opts).as_bytes())?;
         writeln!(w, "  <PolyData>")?;
         write_time(w, fields, &opts)?;
-        let (nl, npoly, block) = if D == 2 {
-            (nf, 0, "Lines")
-        } else {
-            (0, nf, "Polys")
+        use crate::geometry::FacetShape::{Segment, Triangle};
+        let (nl, npoly, block) = match <Dim<D>>::FACET_SHAPE {
+            Segment => (nf, 0, "Lines"),
+            Triangle => (0, nf, "Polys"),
         };
         writeln!(
             w,

@@ -27,7 +27,8 @@ where
 {
     /// The map of `v`; `None` if `v` does not have `D` dimensions or its axes are degenerate.
     pub fn of(v: &Volume) -> Option<Self> {
-        if (D == 2) != v.is_2d() || !(D == 2 || D == 3) {
+        let dim = if v.is_2d() { 2 } else { 3 };
+        if dim != D {
             return None;
         }
         let mut a = Jacobian::<D>::zeros();
@@ -105,61 +106,9 @@ where
             f
         }
     };
-    if D == 3 {
-        // Piecewise linear on the six Kuhn tetrahedra of the cube, the same interpolant as
-        // marching_tetrahedra: its zero set is exactly that surface. The tetrahedron holding
-        // the point is the one whose path 0 -> e_a -> e_a + e_b -> (1,1,1) follows the
-        // fractional coordinates in decreasing order.
-        let mut order = [0usize, 1, 2];
-        order.sort_by(|&a, &b| t[b].total_cmp(&t[a]));
-        let b1 = 1usize << order[0];
-        let b2 = b1 | (1 << order[1]);
-        let f = [fetch(0), fetch(b1), fetch(b2), fetch(7)];
-        let mut g = Point::<D>::zeros();
-        g[order[0]] = f[1] - f[0];
-        g[order[1]] = f[2] - f[1];
-        g[order[2]] = f[3] - f[2];
-        let val = f[0]
-            + t[order[0]] * g[order[0]]
-            + t[order[1]] * g[order[1]]
-            + t[order[2]] * g[order[2]];
-        return (val, map.a_inv.transpose() * g);
-    }
-    let mut val = 0.0;
-    let mut g = Point::<D>::zeros();
-    let corners = 1 << D;
-    for corner in 0..corners {
-        let mut w = 1.0;
-        let mut dw = [1.0f64; 3];
-        let mut idx = [0usize; 3];
-        let mut ring = false;
-        for a in 0..D {
-            let bit = (corner >> a) & 1;
-            let n = map.dims[a] as isize;
-            let c = base[a] + bit as isize;
-            if c < 0 || c >= n {
-                ring = true;
-            }
-            idx[a] = c.clamp(0, n - 1) as usize;
-            let (wa, da) = if bit == 1 {
-                (t[a], 1.0)
-            } else {
-                (1.0 - t[a], -1.0)
-            };
-            for (b, d) in dw.iter_mut().enumerate().take(D) {
-                *d *= if a == b { da } else { wa };
-            }
-            w *= wa;
-        }
-        let mut f = v.get(idx[0], idx[1], idx[2]) as f64;
-        if ring {
-            f = f.abs().max(1e-6);
-        }
-        val += w * f;
-        for a in 0..D {
-            g[a] += dw[a] * f;
-        }
-    }
+    // Bilinear in 2D; in 3D piecewise linear on the six Kuhn tetrahedra of the cube, the same
+    // interpolant as marching_tetrahedra: its zero set is exactly that surface.
+    let (val, g) = <Dim<D>>::cell_interpolant(&t, fetch);
     // d/dx = A^-T d/dq
     (val, map.a_inv.transpose() * g)
 }

@@ -44,28 +44,11 @@ where
 
 /// `d^(-2/D)` for `d > 0`, without the general `powf`.
 #[inline]
-fn det_scale<const D: usize>(d: f64) -> f64 {
-    if D == 2 {
-        1.0 / d
-    } else {
-        let r = inverse_cbrt(d);
-        r * r
-    }
-}
-
-/// `d^(-1/3)` for `d > 0` within a few ulp: a first guess from the bits of `d` (a third of its
-/// exponent, negated), then four Newton steps on `r^-3 = d`, which need no division. The
-/// libm `cbrt` took a tenth of feasible Newton's time in 3D; this is twice its throughput.
-#[inline]
-fn inverse_cbrt(d: f64) -> f64 {
-    if !d.is_normal() {
-        return 1.0 / d.cbrt();
-    }
-    let mut r = f64::from_bits(0x553E_F0FF_289D_D796_u64.wrapping_sub(d.to_bits() / 3));
-    for _ in 0..4 {
-        r = r * (4.0 - d * (r * r * r)) * (1.0 / 3.0);
-    }
-    r
+fn det_scale<const D: usize>(d: f64) -> f64
+where
+    Dim<D>: Dimension<D>,
+{
+    <Dim<D>>::det_scale(d)
 }
 
 /// `q^2` of the simplex with corners `x`, or `None` when `det A <= 0`.
@@ -403,23 +386,6 @@ where
 mod tests {
     use super::*;
 
-    #[test]
-    fn inverse_cbrt_is_within_a_few_ulp_of_libm() {
-        let mut worst: f64 = 0.0;
-        for e in -1070..1020 {
-            for m in [1.0, 1.1, 1.5, 2.0, 2.9, 3.7, 5.3, 7.99] {
-                let d = m * 2f64.powi(e);
-                if d <= 0.0 || !d.is_finite() {
-                    continue;
-                }
-                let want = 1.0 / d.cbrt();
-                worst = worst.max(((inverse_cbrt(d) - want) / want).abs());
-            }
-        }
-        assert!(worst < 8.0 * f64::EPSILON, "relative error {worst:e}");
-        assert_eq!(inverse_cbrt(1.0), 1.0);
-        assert!((inverse_cbrt(8.0) - 0.5).abs() <= f64::EPSILON);
-    }
     use crate::quality::inverse_mean_ratio;
 
     fn check<const D: usize>(x: Vec<Point<D>>)
