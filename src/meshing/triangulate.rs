@@ -606,38 +606,14 @@ pub fn triangulate(surface: &Surface<2>, opts: &TriangulateOptions) -> Result<Tr
 /// vertex index (0 for vertices on no edge): the convention of
 /// [`Mesh::topological_boundary_ids`].
 fn component_labels(n: usize, edges: &[(u32, u32)]) -> Vec<u32> {
-    let mut parent: Vec<u32> = (0..n as u32).collect();
-    fn find(parent: &mut [u32], mut x: u32) -> u32 {
-        while parent[x as usize] != x {
-            let p = parent[x as usize];
-            parent[x as usize] = parent[p as usize];
-            x = p;
-        }
-        x
-    }
+    let mut sets = crate::geometry::UnionFind::new(n);
     let mut on = vec![false; n];
     for &(a, b) in edges {
         on[a as usize] = true;
         on[b as usize] = true;
-        let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
-        if ra != rb {
-            parent[ra.max(rb) as usize] = ra.min(rb);
-        }
+        sets.union(a, b);
     }
-    let mut root_label = vec![0u32; n];
-    let mut label = vec![0u32; n];
-    let mut next = 0;
-    for v in 0..n {
-        if on[v] {
-            let r = find(&mut parent, v as u32) as usize;
-            if root_label[r] == 0 {
-                next += 1;
-                root_label[r] = next;
-            }
-            label[v] = root_label[r];
-        }
-    }
-    label
+    sets.labels(&on)
 }
 
 /// Whether the circumcentre of the triangle `x` lies in the diametral circle of a boundary edge

@@ -6,7 +6,7 @@
 //! the two value arrays; re-assembly on a moved mesh ([`Stiffness::assemble`]) only recomputes
 //! the values, which is what small-step FEMWARP does at every step.
 
-use crate::geometry::{jacobian, Dim, Dimension, Mesh, Point};
+use crate::geometry::{jacobian, Dim, Dimension, Mesh, Point, UnionFind};
 use crate::{Error, Result};
 use rayon::prelude::*;
 
@@ -89,23 +89,10 @@ impl Partition {
         // Union-find over the cells' vertices; a component without a prescribed vertex leaves
         // its free vertices with a singular (pure Neumann) block of A_I.
         let n = mesh.n_points();
-        let mut parent: Vec<u32> = (0..n as u32).collect();
-        fn find(parent: &mut [u32], mut x: u32) -> u32 {
-            while parent[x as usize] != x {
-                let p = parent[x as usize];
-                parent[x as usize] = parent[p as usize];
-                x = p;
-            }
-            x
-        }
+        let mut sets = UnionFind::new(n);
         for cell in mesh.cells.chunks_exact(D + 1) {
-            let r0 = find(&mut parent, cell[0]);
             for &v in &cell[1..] {
-                let r = find(&mut parent, v);
-                if r != r0 {
-                    let (a, b) = (r.min(r0), r.max(r0));
-                    parent[b as usize] = a;
-                }
+                sets.union(cell[0], v);
             }
         }
         let mut has_prescribed = vec![false; n];
@@ -114,17 +101,17 @@ impl Partition {
             used[v as usize] = true;
         }
         for &p in &self.prescribed {
-            let r = find(&mut parent, p);
+            let r = sets.find(p);
             has_prescribed[r as usize] = true;
         }
         for p in 0..n {
             if !used[p] || self.is_prescribed[p] {
                 continue;
             }
-            let r = find(&mut parent, p as u32);
+            let r = sets.find(p as u32);
             if !has_prescribed[r as usize] {
                 let size = (0..n)
-                    .filter(|&q| used[q] && find(&mut parent, q as u32) == r)
+                    .filter(|&q| used[q] && sets.find(q as u32) == r)
                     .count();
                 return Err(Error::BadInput(format!(
                     "the connected component of the mesh containing point {p} ({size} points) \

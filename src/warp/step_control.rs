@@ -11,7 +11,7 @@
 
 use super::assembly::{Partition, Stiffness};
 use super::solve::{make_solver, SolveInfo, SolverOptions};
-use crate::geometry::{jacobian, Dim, Dimension, Mesh, Point};
+use crate::geometry::{is_inverted, Dim, Dimension, Mesh, Point};
 use crate::quality::QualityStats;
 use crate::{Error, Result};
 use rayon::prelude::*;
@@ -180,7 +180,7 @@ where
 {
     cells
         .par_chunks_exact(D + 1)
-        .filter(|cell| cell_det::<D>(points, cell) <= 0.0)
+        .filter(|cell| is_inverted(points, cell))
         .count()
 }
 
@@ -191,24 +191,7 @@ where
 {
     cells
         .par_chunks_exact(D + 1)
-        .position_first(|cell| cell_det::<D>(points, cell) <= 0.0)
-}
-
-#[inline]
-fn cell_det<const D: usize>(points: &[Point<D>], cell: &[u32]) -> f64
-where
-    Dim<D>: Dimension<D>,
-{
-    let mut x = [Point::<D>::zeros(); 4];
-    for (k, &v) in cell.iter().enumerate() {
-        x[k] = points[v as usize];
-    }
-    let d = <Dim<D>>::det(&jacobian(&x[..D + 1]));
-    if d.is_nan() {
-        0.0
-    } else {
-        d
-    }
+        .position_first(|cell| is_inverted(points, cell))
 }
 
 /// Checks what can be checked before stepping: the mesh is valid, the partition leaves no
@@ -259,7 +242,7 @@ where
             pos[p as usize] = t[i];
         }
         let bad = mesh.cells.par_chunks_exact(D + 1).position_first(|cell| {
-            cell.iter().all(|&v| part.is_prescribed[v as usize]) && cell_det::<D>(&pos, cell) <= 0.0
+            cell.iter().all(|&v| part.is_prescribed[v as usize]) && is_inverted(&pos, cell)
         });
         if let Some(c) = bad {
             return Err(Error::BadInput(format!(
