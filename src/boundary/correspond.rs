@@ -13,14 +13,15 @@
 //! every point within `tolerance` voxels of the zero level set, no fold-over (2D: every polyline
 //! simple, no two crossing, each with the orientation it had; 3D: every triangle keeps the side
 //! its normal faced, and the enclosed volume its sign), and the extremes of the relative spacing (edge
-//! length over the mean) within `max_spacing_ratio` of the start's. A failed check is
-//! [`Error::Failed`]; a target with another number of boundary components is
-//! [`Error::BadInput`]. In 3D the level set is interpolated piecewise linearly on the Kuhn
+//! length over the mean) within `max_spacing_ratio` of the start's. A failed check is a
+//! [`BoundaryError`] with exit code 1; a target with another number of boundary components is
+//! [`BoundaryError::ComponentCount`], exit code 2 (bad input). In 3D the level set is interpolated piecewise linearly on the Kuhn
 //! tetrahedra, the interpolant whose zero set `marching_tetrahedra` extracts, so a contour is
 //! already on it.
 
+use super::BoundaryError;
 use crate::error::Error;
-use crate::geometry::{Dim, Dimension, Mesh, Point, Surface};
+use crate::geometry::{Dim, Dimension, FacetShape, Mesh, Point, Surface};
 use crate::image::Volume;
 use crate::levelset::{sample, Contour, GridMap};
 use crate::Result;
@@ -132,14 +133,14 @@ fn neighbours<const D: usize>(s: &Surface<D>) -> Vec<Vec<u32>> {
 }
 
 /// Edges (point pairs) of the surface, each once.
-fn edges<const D: usize>(s: &Surface<D>) -> Vec<(u32, u32)> {
+fn edges<const D: usize>(s: &Surface<D>) -> Vec<(u32, u32)>
+where
+    Dim<D>: Dimension<D>,
+{
     let mut e = Vec::new();
     for f in s.facets.chunks_exact(D) {
-        for a in 0..D {
-            let (p, q) = (f[a], f[(a + 1) % D]);
-            if D == 2 && a == 1 {
-                break;
-            }
+        for &[a, b] in <Dim<D>>::FACET_EDGES {
+            let (p, q) = (f[a], f[b]);
             e.push((p.min(q), p.max(q)));
         }
     }
@@ -148,39 +149,40 @@ fn edges<const D: usize>(s: &Surface<D>) -> Vec<(u32, u32)> {
     e
 }
 
-/// Outward normal (unnormalised) of facet `f`: in 2D the segment's right-hand normal, in 3D the
-/// triangle's cross product.
+/// Mean length of the edges `e` of the points `p`.
+fn mean_length<const D: usize>(e: &[(u32, u32)], p: &[Point<D>]) -> f64 {
+    e.iter()
+        .map(|&(a, b)| (p[a as usize] - p[b as usize]).norm())
+        .sum::<f64>()
+        / e.len().max(1) as f64
+}
+
+/// The extremes of the relative spacing: the shortest and longest edge of `e` over `mean`.
+fn spacing_extremes<const D: usize>(e: &[(u32, u32)], p: &[Point<D>], mean: f64) -> (f64, f64) {
+    e.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &(a, b)| {
+        let l = (p[a as usize] - p[b as usize]).norm() / mean;
+        (lo.min(l), hi.max(l))
+    })
+}
+
 /// Carried triangles with an inverse mean ratio above this are improved by sliding their
 /// vertices along the target surface.
 const POOR_TRIANGLE: f64 = 1.5;
 
 /// Inverse mean ratio of the triangle `f` of points `p` in 3D (`(|e1|^2 + |e2|^2 + |e3|^2) /
 /// (4 sqrt(3) area)`, 1 for an equilateral triangle; infinite for a degenerate one).
-fn triangle_quality<const D: usize>(p: &[Point<D>], f: &[u32]) -> f64 {
+fn triangle_quality<const D: usize>(p: &[Point<D>], f: &[u32]) -> f64
+where
+    Dim<D>: Dimension<D>,
+{
     let (a, b, c) = (p[f[0] as usize], p[f[1] as usize], p[f[2] as usize]);
     let l2 = (b - a).norm_squared() + (c - b).norm_squared() + (a - c).norm_squared();
-    let area = 0.5 * facet_normal(p, f).norm();
+    let area = 0.5 * <Dim<D>>::facet_normal(p, f).norm();
     if area > 0.0 {
         l2 / (4.0 * 3f64.sqrt() * area)
     } else {
         f64::INFINITY
     }
-}
-
-fn facet_normal<const D: usize>(p: &[Point<D>], f: &[u32]) -> Point<D> {
-    let mut n = Point::<D>::zeros();
-    if D == 2 {
-        let t = p[f[1] as usize] - p[f[0] as usize];
-        n[0] = t[1];
-        n[1] = -t[0];
-    } else {
-        let (a, b, c) = (p[f[0] as usize], p[f[1] as usize], p[f[2] as usize]);
-        let (u, v) = (b - a, c - a);
-        n[0] = u[1] * v[2] - u[2] * v[1];
-        n[1] = u[2] * v[0] - u[0] * v[2];
-        n[2] = u[0] * v[1] - u[1] * v[0];
-    }
-    n
 }
 
 fn orient2(a: &Point<2>, b: &Point<2>, c: &Point<2>) -> f64 {
@@ -255,14 +257,328 @@ fn loop_areas(s: &Surface<2>) -> Option<Vec<f64>> {
             .map(|l| {
                 let n = l.len();
                 (0..n)
-                    .map(|q| {
-                        let (a, b) = (s.points[l[q] as usize], s.points[l[(q + 1) % n] as usize]);
-                        0.5 * (a[0] * b[1] - b[0] * a[1])
-                    })
+                    .map(|q| <Dim<2>>::cone_measure(&s.points, &[l[q], l[(q + 1) % n]]))
                     .sum()
             })
             .collect(),
     )
+}
+
+/// What the carry does differently for polylines (2D) and triangle surfaces (3D).
+struct Policy {
+    /// The relaxation restores each point's start offset from its neighbours' mean (3D: keeps
+    /// the start's spacing pattern and a mesh boundary's grading) instead of moving it to the
+    /// mean (2D: evens the spacing along the polyline).
+    keep_offsets: bool,
+    /// The relaxation refuses moves that take an edge out of the spacing bounds. In 2D the final
+    /// fold check is global (simplicity), and untangling points the projection swapped needs
+    /// moves through short edges: only folds are guarded there.
+    guard_spacing: bool,
+    /// Poorly shaped carried triangles are improved after the relaxation.
+    improve_triangles: bool,
+}
+
+impl Policy {
+    fn of(shape: FacetShape) -> Self {
+        match shape {
+            FacetShape::Segment => Policy {
+                keep_offsets: false,
+                guard_spacing: false,
+                improve_triangles: false,
+            },
+            FacetShape::Triangle => Policy {
+                keep_offsets: true,
+                guard_spacing: true,
+                improve_triangles: true,
+            },
+        }
+    }
+}
+
+/// One carry of `from` onto the zero level set of `target`: what every step needs.
+struct Carry<'a, const D: usize> {
+    from: &'a Surface<D>,
+    target: &'a Volume,
+    map: GridMap<D>,
+    /// The smallest voxel spacing: the unit of the tolerances.
+    h: f64,
+    params: &'a CarryParams,
+    policy: Policy,
+    /// Neighbours of each point along facets.
+    nb: Vec<Vec<u32>>,
+    /// Facets around each point, for the fold guards.
+    around: Vec<Vec<usize>>,
+    /// The surface's edges, each once, for the spacing.
+    edges: Vec<(u32, u32)>,
+}
+
+impl<'a, const D: usize> Carry<'a, D>
+where
+    Dim<D>: Dimension<D> + Contour<D>,
+{
+    /// Checks the target (a grid of dimension `D` with an inside, with as many boundary
+    /// components as `from`) and prepares the carry.
+    fn new(from: &'a Surface<D>, target: &'a Volume, params: &'a CarryParams) -> Result<Self> {
+        let map = GridMap::<D>::of(target).ok_or(BoundaryError::TargetNotAGrid {
+            dims: target.dims,
+            dim: D,
+        })?;
+        if !target.data.iter().any(|&v| v < 0.0) {
+            return Err(BoundaryError::EmptyTarget.into());
+        }
+        let h = crate::levelset::min_spacing(target);
+        let target_boundary = crate::levelset::contour::<D>(target, 0.0)?;
+        let (nt, nf) = (target_boundary.components().1, from.components().1);
+        if nt != nf {
+            return Err(BoundaryError::ComponentCount {
+                from: nf,
+                target: nt,
+            }
+            .into());
+        }
+        let mut around = vec![Vec::new(); from.points.len()];
+        for (fi, f) in from.facets.chunks_exact(D).enumerate() {
+            for &v in f {
+                around[v as usize].push(fi);
+            }
+        }
+        Ok(Carry {
+            from,
+            target,
+            map,
+            h,
+            params,
+            policy: Policy::of(<Dim<D>>::FACET_SHAPE),
+            nb: neighbours(from),
+            around,
+            edges: edges(from),
+        })
+    }
+
+    /// `x` projected onto the target's zero level set.
+    fn project(&self, x: Point<D>) -> Point<D> {
+        project(self.target, &self.map, x, self.params.newton_iter, self.h).0
+    }
+
+    /// The move `d` at `x` without its part along the target's normal there.
+    fn tangential(&self, x: &Point<D>, mut d: Point<D>) -> Point<D> {
+        let (_, g) = sample(self.target, &self.map, x);
+        let gn = g.norm();
+        if gn > 1e-12 {
+            let nrm = g / gn;
+            d -= nrm * d.dot(&nrm);
+        }
+        d
+    }
+
+    fn facet(&self, fi: usize) -> &'a [u32] {
+        let facets: &'a [u32] = &self.from.facets;
+        &facets[fi * D..(fi + 1) * D]
+    }
+
+    /// Whether facet `fi` at the points `x` has not folded over: its normal still faces the way
+    /// it did.
+    fn facet_ok(&self, x: &[Point<D>], fi: usize) -> bool {
+        let f = self.facet(fi);
+        let n_old = <Dim<D>>::facet_normal(&self.from.points, f);
+        <Dim<D>>::facet_normal(x, f).dot(&n_old) > 1e-3 * n_old.norm_squared()
+    }
+
+    /// Folded facets around point `i`.
+    fn folds_around(&self, x: &[Point<D>], i: usize) -> usize {
+        self.around[i]
+            .iter()
+            .filter(|&&fi| !self.facet_ok(x, fi))
+            .count()
+    }
+
+    /// The tangential relaxation: each point moves toward its neighbours' mean (see
+    /// [`Policy::keep_offsets`]) along the target, projected again; a move that folds more
+    /// facets around the point, or (where guarded) takes an edge there further out of the
+    /// spacing bounds, is refused. The relaxation must not create what the final checks refuse,
+    /// but may undo a fold the projection made where points converge.
+    fn relax(&self, x: &mut [Point<D>]) {
+        let from = &self.from.points;
+        // The start's relative spacing extremes, which the relaxation keeps (with a margin)
+        // within the bound the final check applies.
+        let m_start = mean_length(&self.edges, from);
+        let (lo_start, hi_start) = spacing_extremes(&self.edges, from, m_start);
+        let r_guard = 0.9 * self.params.max_spacing_ratio;
+        for _ in 0..self.params.relax_iter {
+            let prev = x.to_vec();
+            let m_cur = mean_length(&self.edges, x);
+            for i in 0..x.len() {
+                let nb = &self.nb[i];
+                if nb.is_empty() {
+                    continue;
+                }
+                let mut m = Point::<D>::zeros();
+                for &j in nb {
+                    m += prev[j as usize];
+                }
+                m /= nb.len() as f64;
+                if self.policy.keep_offsets {
+                    // The start's offset from the neighbours' mean (its Laplacian coordinate),
+                    // scaled with the boundary: a boundary carried onto itself does not move.
+                    let mut m0 = Point::<D>::zeros();
+                    for &j in nb {
+                        m0 += from[j as usize];
+                    }
+                    m0 /= nb.len() as f64;
+                    m += (from[i] - m0) * (m_cur / m_start);
+                }
+                let xi = x[i];
+                let d = self.tangential(&xi, (m - xi) * self.params.relax);
+                let cand = self.project(xi + d);
+                // Badness: (folded facets, distance of the edges out of bounds).
+                let badness = |x: &[Point<D>]| {
+                    let spacing: f64 = nb
+                        .iter()
+                        .map(|&j| {
+                            let l = (x[i] - x[j as usize]).norm() / m_cur;
+                            (lo_start / r_guard / l - 1.0)
+                                .max(l / (hi_start * r_guard) - 1.0)
+                                .max(0.0)
+                        })
+                        .sum();
+                    let folds = self.folds_around(x, i);
+                    (
+                        folds,
+                        if self.policy.guard_spacing {
+                            spacing
+                        } else {
+                            0.0
+                        },
+                    )
+                };
+                let before = badness(x);
+                x[i] = cand;
+                let after = badness(x);
+                if after.0 > before.0 || (after.0 == before.0 && after.1 > before.1 + 1e-12) {
+                    x[i] = xi;
+                }
+            }
+        }
+    }
+
+    /// The relaxation restores the start's spacing pattern, which can leave a few carried
+    /// triangles badly shaped where the boundary changed most; a boundary triangle with three
+    /// prescribed vertices bounds the quality of the cell on it, which no interior vertex move
+    /// can repair. So slide the vertices of poor triangles along the target surface toward
+    /// their neighbours' mean while that lowers the worst triangle around them (no new fold).
+    fn improve_triangles(&self, x: &mut [Point<D>]) {
+        // A triangle is poor when its quality is above POOR_TRIANGLE and above its quality at
+        // the start (so a boundary carried onto itself stays put); measured relative to that.
+        let q0: Vec<f64> = (0..self.from.n_facets())
+            .map(|fi| triangle_quality(&self.from.points, self.facet(fi)).max(POOR_TRIANGLE))
+            .collect();
+        let worst_around = |x: &[Point<D>], i: usize| -> f64 {
+            self.around[i]
+                .iter()
+                .map(|&fi| triangle_quality(x, self.facet(fi)) / q0[fi])
+                .fold(0.0, f64::max)
+        };
+        for _ in 0..self.params.relax_iter {
+            let mut moved = false;
+            for i in 0..x.len() {
+                let nb = &self.nb[i];
+                if nb.is_empty() || worst_around(x, i) <= 1.0 {
+                    continue;
+                }
+                let mut m = Point::<D>::zeros();
+                for &j in nb {
+                    m += x[j as usize];
+                }
+                m /= nb.len() as f64;
+                let xi = x[i];
+                let before = (self.folds_around(x, i), worst_around(x, i));
+                for frac in [0.5, 0.25, 0.125] {
+                    let d = self.tangential(&xi, (m - xi) * frac);
+                    x[i] = self.project(xi + d);
+                    let folds = self.folds_around(x, i);
+                    if folds <= before.0 && worst_around(x, i) < before.1 * (1.0 - 1e-6) {
+                        moved = true;
+                        break;
+                    }
+                    x[i] = xi;
+                }
+            }
+            if !moved {
+                break;
+            }
+        }
+    }
+
+    /// The largest distance of a point of `x` to the target's zero level set, in voxels.
+    fn max_residual(&self, x: &[Point<D>]) -> f64 {
+        let mut max_res: f64 = 0.0;
+        for xi in x {
+            let (_, r) = project(self.target, &self.map, *xi, 0, self.h);
+            max_res = max_res.max(r / self.h);
+        }
+        max_res
+    }
+
+    /// No fold-over: every polyline simple, no two crossing, each with the orientation it had
+    /// (2D); every triangle keeps the side its normal faced, and the enclosed volume its sign
+    /// (3D).
+    fn check_folds(&self, carried: &Surface<D>) -> Result<(), BoundaryError> {
+        match <Dim<D>>::FACET_SHAPE {
+            FacetShape::Segment => check_polylines(self.from, carried),
+            FacetShape::Triangle => {
+                let from = self.from;
+                let flipped = (carried.enclosed_measure() > 0.0) != (from.enclosed_measure() > 0.0);
+                for fi in 0..carried.n_facets() {
+                    if flipped || !self.facet_ok(&carried.points, fi) {
+                        return Err(BoundaryError::TriangleFolded { facet: fi });
+                    }
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// The change factor of the extremes of the relative spacing from the start to `x`, within
+    /// [`CarryParams::max_spacing_ratio`]. Evening out the spacing is allowed.
+    fn check_spacing(&self, x: &[Point<D>]) -> Result<f64, BoundaryError> {
+        // The carried boundary's longest relative edge may be at most `ratio` times the start's
+        // longest, its shortest at least the start's shortest over `ratio`.
+        let from = &self.from.points;
+        let (lo0, hi0) = spacing_extremes(&self.edges, from, mean_length(&self.edges, from));
+        let (lo1, hi1) = spacing_extremes(&self.edges, x, mean_length(&self.edges, x));
+        let ratio = (hi1 / hi0).max(lo0 / lo1).max(1.0);
+        let limit = self.params.max_spacing_ratio;
+        if !ratio.is_finite() || ratio > limit {
+            return Err(BoundaryError::Spacing { ratio, limit });
+        }
+        Ok(ratio)
+    }
+}
+
+/// The 2D fold-over check of [`Carry::check_folds`]: the carried polylines are simple and run
+/// the way the start's did.
+fn check_polylines<const D: usize>(
+    from: &Surface<D>,
+    carried: &Surface<D>,
+) -> Result<(), BoundaryError> {
+    let plane = |s: &Surface<D>| Surface::<2> {
+        points: s
+            .points
+            .iter()
+            .map(|p| Point::<2>::new(p[0], p[1]))
+            .collect(),
+        facets: s.facets.clone(),
+    };
+    let (s2, f2) = (plane(carried), plane(from));
+    if !is_simple(&s2) {
+        return Err(BoundaryError::PolylinesCross);
+    }
+    if let (Some(a), Some(b)) = (loop_areas(&s2), loop_areas(&f2)) {
+        if a.iter().zip(&b).any(|(x, y)| (x > &0.0) != (y > &0.0)) {
+            return Err(BoundaryError::PolylineReversed);
+        }
+    }
+    Ok(())
 }
 
 /// Carries the boundary `from` onto the zero level set of `target` (ventrack sign, `< 0`
@@ -276,182 +592,13 @@ pub fn carry<const D: usize>(
 where
     Dim<D>: Dimension<D> + Contour<D>,
 {
-    let map = GridMap::<D>::of(target).ok_or_else(|| {
-        Error::BadInput(format!(
-            "correspondence: the target has dims {:?}, not a {D}D grid with invertible axes",
-            target.dims
-        ))
-    })?;
-    if !target.data.iter().any(|&v| v < 0.0) {
-        return Err(Error::BadInput(
-            "correspondence: the target segmentation is empty".into(),
-        ));
+    let c = Carry::new(from, target, params)?;
+    let mut x: Vec<Point<D>> = from.points.iter().map(|p| c.project(*p)).collect();
+    c.relax(&mut x);
+    if c.policy.improve_triangles {
+        c.improve_triangles(&mut x);
     }
-    let h = crate::levelset::min_spacing(target);
-    // Same number of boundary components at both times.
-    let target_boundary = crate::levelset::contour::<D>(target, 0.0)?;
-    let (nt, nf) = (target_boundary.components().1, from.components().1);
-    if nt != nf {
-        return Err(Error::BadInput(format!(
-            "correspondence: the boundary has {nf} components but the target's has {nt}; the \
-             topology changed between the two times"
-        )));
-    }
-    let mut x: Vec<Point<D>> = from
-        .points
-        .iter()
-        .map(|p| project(target, &map, *p, params.newton_iter, h).0)
-        .collect();
-    let nb = neighbours(from);
-    // Facets around each vertex, for the fold guard of the relaxation.
-    let mut around = vec![Vec::new(); from.points.len()];
-    for (fi, f) in from.facets.chunks_exact(D).enumerate() {
-        for &v in f {
-            around[v as usize].push(fi);
-        }
-    }
-    let facet = |fi: usize| &from.facets[fi * D..(fi + 1) * D];
-    // A facet has not folded over when its normal still faces the way it did.
-    let facet_ok = |x: &[Point<D>], fi: usize| -> bool {
-        let f = facet(fi);
-        let n_old = facet_normal(&from.points, f);
-        facet_normal(x, f).dot(&n_old) > 1e-3 * n_old.norm_squared()
-    };
-    // The start's relative spacing extremes, which the relaxation keeps (with a margin) within
-    // the bound the final check applies.
-    let e = edges(from);
-    let mean_len = |p: &[Point<D>]| {
-        e.iter()
-            .map(|&(a, b)| (p[a as usize] - p[b as usize]).norm())
-            .sum::<f64>()
-            / e.len().max(1) as f64
-    };
-    let m_start = mean_len(&from.points);
-    let (lo_start, hi_start) = e.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &(a, b)| {
-        let l = (from.points[a as usize] - from.points[b as usize]).norm() / m_start;
-        (lo.min(l), hi.max(l))
-    });
-    let r_guard = 0.9 * params.max_spacing_ratio;
-    for _ in 0..params.relax_iter {
-        let prev = x.clone();
-        let m_cur = mean_len(&x);
-        for i in 0..x.len() {
-            if nb[i].is_empty() {
-                continue;
-            }
-            let mut m = Point::<D>::zeros();
-            for &j in &nb[i] {
-                m += prev[j as usize];
-            }
-            m /= nb[i].len() as f64;
-            // 2D: even spacing along the polyline (the neighbours' midpoint). 3D: restore the
-            // start's offset from the neighbours' mean (its Laplacian coordinate, scaled with the
-            // boundary), so the spacing returns to the start's pattern, a mesh boundary keeps its
-            // grading, and a boundary carried onto itself does not move.
-            let mut m0 = Point::<D>::zeros();
-            for &j in &nb[i] {
-                m0 += from.points[j as usize];
-            }
-            m0 /= nb[i].len() as f64;
-            if D == 3 {
-                m += (from.points[i] - m0) * (m_cur / m_start);
-            }
-            let xi = x[i];
-            let (_, g) = sample(target, &map, &xi);
-            let gn = g.norm();
-            let mut d = (m - xi) * params.relax;
-            if gn > 1e-12 {
-                let nrm = g / gn;
-                d -= nrm * d.dot(&nrm);
-            }
-            let cand = project(target, &map, xi + d, params.newton_iter, h).0;
-            // Keep the move only if it folds no more facets around the vertex than there were
-            // and takes no edge there further out of the spacing bounds: the relaxation must not
-            // create what the checks below refuse, but may undo a fold the projection made where
-            // points converge. Badness: (folded facets, distance of the edges out of bounds).
-            let badness = |x: &[Point<D>]| {
-                let spacing: f64 = nb[i]
-                    .iter()
-                    .map(|&j| {
-                        let l = (x[i] - x[j as usize]).norm() / m_cur;
-                        (lo_start / r_guard / l - 1.0)
-                            .max(l / (hi_start * r_guard) - 1.0)
-                            .max(0.0)
-                    })
-                    .sum();
-                let folds = around[i].iter().filter(|&&fi| !facet_ok(x, fi)).count();
-                // In 2D the final check is global (simplicity), and untangling points the
-                // projection swapped needs moves through short edges: guard folds only.
-                (folds, if D == 2 { 0.0 } else { spacing })
-            };
-            let before = badness(&x);
-            x[i] = cand;
-            let after = badness(&x);
-            if after.0 > before.0 || (after.0 == before.0 && after.1 > before.1 + 1e-12) {
-                x[i] = xi;
-            }
-        }
-    }
-    // 3D: the relaxation restores the start's spacing pattern, which can leave a few carried
-    // triangles badly shaped where the boundary changed most; a boundary triangle with three
-    // prescribed vertices bounds the quality of the cell on it, which no interior vertex move
-    // can repair. So slide the vertices of poor triangles along the target surface toward
-    // their neighbours' mean while that lowers the worst triangle around them (no new fold).
-    if D == 3 {
-        // A triangle is poor when its quality is above POOR_TRIANGLE and above its quality at
-        // the start (so a boundary carried onto itself stays put); measured relative to that.
-        let q0: Vec<f64> = (0..from.facets.len() / D)
-            .map(|fi| triangle_quality(&from.points, facet(fi)).max(POOR_TRIANGLE))
-            .collect();
-        let worst_around = |x: &[Point<D>], i: usize| -> f64 {
-            around[i]
-                .iter()
-                .map(|&fi| triangle_quality(x, facet(fi)) / q0[fi])
-                .fold(0.0, f64::max)
-        };
-        for _ in 0..params.relax_iter {
-            let mut moved = false;
-            for i in 0..x.len() {
-                if nb[i].is_empty() || worst_around(&x, i) <= 1.0 {
-                    continue;
-                }
-                let mut m = Point::<D>::zeros();
-                for &j in &nb[i] {
-                    m += x[j as usize];
-                }
-                m /= nb[i].len() as f64;
-                let xi = x[i];
-                let (_, g) = sample(target, &map, &xi);
-                let gn = g.norm();
-                let before = (
-                    around[i].iter().filter(|&&fi| !facet_ok(&x, fi)).count(),
-                    worst_around(&x, i),
-                );
-                for frac in [0.5, 0.25, 0.125] {
-                    let mut d = (m - xi) * frac;
-                    if gn > 1e-12 {
-                        let nrm = g / gn;
-                        d -= nrm * d.dot(&nrm);
-                    }
-                    x[i] = project(target, &map, xi + d, params.newton_iter, h).0;
-                    let folds = around[i].iter().filter(|&&fi| !facet_ok(&x, fi)).count();
-                    if folds <= before.0 && worst_around(&x, i) < before.1 * (1.0 - 1e-6) {
-                        moved = true;
-                        break;
-                    }
-                    x[i] = xi;
-                }
-            }
-            if !moved {
-                break;
-            }
-        }
-    }
-    let mut max_res: f64 = 0.0;
-    for xi in &x {
-        let (_, r) = project(target, &map, *xi, 0, h);
-        max_res = max_res.max(r / h);
-    }
+    let max_res = c.max_residual(&x);
     let movement: Vec<f64> = x
         .iter()
         .zip(&from.points)
@@ -462,85 +609,14 @@ where
         facets: from.facets.clone(),
     };
     if max_res > params.tolerance {
-        return Err(Error::Failed(format!(
-            "correspondence: a carried point stays {max_res:.3} voxels from the target boundary \
-             (tolerance {})",
-            params.tolerance
-        )));
-    }
-    // Fold-over checks.
-    if D == 2 {
-        let s2 = Surface::<2> {
-            points: surface
-                .points
-                .iter()
-                .map(|p| Point::<2>::new(p[0], p[1]))
-                .collect(),
-            facets: surface.facets.clone(),
-        };
-        let f2 = Surface::<2> {
-            points: from
-                .points
-                .iter()
-                .map(|p| Point::<2>::new(p[0], p[1]))
-                .collect(),
-            facets: from.facets.clone(),
-        };
-        if !is_simple(&s2) {
-            return Err(Error::Failed(
-                "correspondence: the carried polylines cross themselves or each other \
-                 (fold-over); the change between the two times is too large for this boundary \
-                 resolution"
-                    .into(),
-            ));
+        return Err(BoundaryError::Residual {
+            residual: max_res,
+            tolerance: params.tolerance,
         }
-        let (a, b) = (loop_areas(&s2), loop_areas(&f2));
-        if let (Some(a), Some(b)) = (a, b) {
-            if a.iter().zip(&b).any(|(x, y)| (x > &0.0) != (y > &0.0)) {
-                return Err(Error::Failed(
-                    "correspondence: a carried polyline reversed its orientation".into(),
-                ));
-            }
-        }
-    } else {
-        let flipped = (surface.enclosed_measure() > 0.0) != (from.enclosed_measure() > 0.0);
-        for fi in 0..surface.n_facets() {
-            if flipped || !facet_ok(&surface.points, fi) {
-                return Err(Error::Failed(format!(
-                    "correspondence: carried triangle {fi} folded over (its normal turned \
-                     around); the change between the two times is too large for this boundary \
-                     resolution"
-                )));
-            }
-        }
+        .into());
     }
-    // Spacing.
-    let e = edges(from);
-    let lens = |p: &[Point<D>]| -> Vec<f64> {
-        e.iter()
-            .map(|&(a, b)| (p[a as usize] - p[b as usize]).norm())
-            .collect()
-    };
-    let (l0, l1) = (lens(&from.points), lens(&surface.points));
-    let mean = |l: &[f64]| l.iter().sum::<f64>() / l.len().max(1) as f64;
-    let (m0, m1) = (mean(&l0), mean(&l1));
-    // Extremes of the relative spacing (edge length over the mean edge length): the carried
-    // boundary's longest may be at most `ratio` times the start's longest, its shortest at
-    // least the start's shortest over `ratio`. Evening out the spacing is allowed.
-    let ext = |l: &[f64], m: f64| {
-        l.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &x| {
-            (lo.min(x / m), hi.max(x / m))
-        })
-    };
-    let ((lo0, hi0), (lo1, hi1)) = (ext(&l0, m0), ext(&l1, m1));
-    let ratio = (hi1 / hi0).max(lo0 / lo1).max(1.0);
-    if !ratio.is_finite() || ratio > params.max_spacing_ratio {
-        return Err(Error::Failed(format!(
-            "correspondence: the spacing of the carried vertices is {ratio:.2} times less even \
-             than at the start (limit {})",
-            params.max_spacing_ratio
-        )));
-    }
+    c.check_folds(&surface)?;
+    let ratio = c.check_spacing(&surface.points)?;
     Ok(Carried {
         surface,
         movement,
@@ -562,9 +638,14 @@ where
     let mut out: Vec<Carried<D>> = Vec::with_capacity(targets.len());
     for (t, target) in targets.iter().enumerate() {
         let from = out.last().map(|c| &c.surface).unwrap_or(start);
+        let time = t + 1;
         let c = carry(from, target, params).map_err(|e| match e {
-            Error::BadInput(m) => Error::BadInput(format!("time {}: {m}", t + 1)),
-            Error::Failed(m) => Error::Failed(format!("time {}: {m}", t + 1)),
+            Error::Boundary(cause) => Error::Boundary(BoundaryError::AtTime {
+                time,
+                cause: Box::new(cause),
+            }),
+            Error::BadInput(m) => Error::BadInput(format!("time {time}: {m}")),
+            Error::Failed(m) => Error::Failed(format!("time {time}: {m}")),
             other => other,
         })?;
         out.push(c);

@@ -3,11 +3,133 @@
 
 /// Why boundary vertices cannot be resampled or carried.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum BoundaryError {}
+pub enum BoundaryError {
+    /// Resampling was asked for fewer than 3 vertices per boundary.
+    #[error("resampling: need at least 3 vertices per boundary, got {n}")]
+    TooFewVertices {
+        /// The requested count.
+        n: usize,
+    },
+    /// A boundary to resample has fewer than 3 vertices.
+    #[error("resampling: a boundary has only {m} vertices")]
+    ShortBoundary {
+        /// Its vertex count.
+        m: usize,
+    },
+    /// A boundary to resample has zero (or non-finite) length.
+    #[error("resampling: a boundary has zero length")]
+    ZeroLength,
+    /// The stride rule was given a zero stride or an empty boundary.
+    #[error("resampling: the stride must be positive")]
+    ZeroStride,
+    /// The stride rule keeps fewer than 3 vertices of a boundary.
+    #[error("resampling: stride {stride} leaves {count} of {m} vertices (need 3)")]
+    StrideTooLarge {
+        /// The stride.
+        stride: usize,
+        /// The vertices it keeps.
+        count: usize,
+        /// The boundary's vertex count.
+        m: usize,
+    },
+    /// A 2D boundary is not made of closed polylines.
+    #[error("boundary: the polylines are not closed and simple")]
+    NotClosed,
+    /// The correspondence target is not a grid of the boundary's dimension.
+    #[error(
+        "correspondence: the target has dims {dims:?}, not a {dim}D grid with invertible axes"
+    )]
+    TargetNotAGrid {
+        /// The target's grid size.
+        dims: [usize; 3],
+        /// The boundary's dimension.
+        dim: usize,
+    },
+    /// The correspondence target has no inside.
+    #[error("correspondence: the target segmentation is empty")]
+    EmptyTarget,
+    /// The target's boundary has another number of connected components: the topology changed
+    /// (bad input, exit code 2).
+    #[error(
+        "correspondence: the boundary has {from} components but the target's has {target}; the \
+         topology changed between the two times"
+    )]
+    ComponentCount {
+        /// Components of the carried boundary.
+        from: usize,
+        /// Components of the target's boundary.
+        target: usize,
+    },
+    /// A carried point did not reach the target's zero level set.
+    #[error(
+        "correspondence: a carried point stays {residual:.3} voxels from the target boundary \
+         (tolerance {tolerance})"
+    )]
+    Residual {
+        /// The largest distance to the level set, in voxels.
+        residual: f64,
+        /// The accepted distance.
+        tolerance: f64,
+    },
+    /// The carried polylines cross themselves or each other.
+    #[error(
+        "correspondence: the carried polylines cross themselves or each other (fold-over); the \
+         change between the two times is too large for this boundary resolution"
+    )]
+    PolylinesCross,
+    /// A carried polyline runs the other way round.
+    #[error("correspondence: a carried polyline reversed its orientation")]
+    PolylineReversed,
+    /// A carried triangle turned its normal around (or the whole surface did).
+    #[error(
+        "correspondence: carried triangle {facet} folded over (its normal turned around); the \
+         change between the two times is too large for this boundary resolution"
+    )]
+    TriangleFolded {
+        /// The facet index.
+        facet: usize,
+    },
+    /// The carried vertices are spaced much less evenly than at the start.
+    #[error(
+        "correspondence: the spacing of the carried vertices is {ratio:.2} times less even than \
+         at the start (limit {limit})"
+    )]
+    Spacing {
+        /// The change factor of the relative spacing's extremes.
+        ratio: f64,
+        /// [`super::CarryParams::max_spacing_ratio`].
+        limit: f64,
+    },
+    /// A failure of [`super::track`] at one time.
+    #[error("time {time}: {cause}")]
+    AtTime {
+        /// The time (1 for the first target).
+        time: usize,
+        /// What went wrong there.
+        cause: Box<BoundaryError>,
+    },
+}
 
 impl BoundaryError {
     /// 2 when the input is at fault, 1 for a limit or a failure at run time.
     pub fn exit_code(&self) -> i32 {
-        match *self {}
+        use BoundaryError::*;
+        match self {
+            TooFewVertices { .. }
+            | ShortBoundary { .. }
+            | ZeroLength
+            | ZeroStride
+            | StrideTooLarge { .. }
+            | NotClosed
+            | TargetNotAGrid { .. }
+            | EmptyTarget
+            | ComponentCount { .. } => 2,
+            Residual { .. }
+            | PolylinesCross
+            | PolylineReversed
+            | TriangleFolded { .. }
+            | Spacing { .. } => 1,
+            AtTime { cause, .. } => cause.exit_code(),
+        }
     }
 }

@@ -1,7 +1,7 @@
 //! Resampling of closed 2D boundaries: `N` vertices of equal spacing per component (the paper
 //! used 225 per boundary), or the paper's manual rule (a start vertex and a stride).
 
-use crate::error::Error;
+use super::BoundaryError;
 use crate::geometry::{Point, Surface};
 use crate::Result;
 
@@ -9,15 +9,11 @@ use crate::Result;
 /// implied), the first at `points[0]`, in the same direction.
 pub fn resample_loop(points: &[Point<2>], n: usize) -> Result<Vec<Point<2>>> {
     if n < 3 {
-        return Err(Error::BadInput(format!(
-            "resampling: need at least 3 vertices per boundary, got {n}"
-        )));
+        return Err(BoundaryError::TooFewVertices { n }.into());
     }
     let m = points.len();
     if m < 3 {
-        return Err(Error::BadInput(format!(
-            "resampling: a boundary has only {m} vertices"
-        )));
+        return Err(BoundaryError::ShortBoundary { m }.into());
     }
     let mut cum = Vec::with_capacity(m + 1);
     cum.push(0.0);
@@ -27,9 +23,7 @@ pub fn resample_loop(points: &[Point<2>], n: usize) -> Result<Vec<Point<2>>> {
     }
     let total = cum[m];
     if total <= 0.0 || !total.is_finite() {
-        return Err(Error::BadInput(
-            "resampling: a boundary has zero length".into(),
-        ));
+        return Err(BoundaryError::ZeroLength.into());
     }
     let mut out = Vec::with_capacity(n);
     let mut seg = 0;
@@ -59,15 +53,11 @@ pub fn resample(s: &Surface<2>, n: usize) -> Result<Surface<2>> {
 pub fn stride_loop(points: &[Point<2>], start: usize, stride: usize) -> Result<Vec<Point<2>>> {
     let m = points.len();
     if stride == 0 || m == 0 {
-        return Err(Error::BadInput(
-            "resampling: the stride must be positive".into(),
-        ));
+        return Err(BoundaryError::ZeroStride.into());
     }
     let count = m / stride;
     if count < 3 {
-        return Err(Error::BadInput(format!(
-            "resampling: stride {stride} leaves {count} of {m} vertices (need 3)"
-        )));
+        return Err(BoundaryError::StrideTooLarge { stride, count, m }.into());
     }
     Ok((0..count)
         .map(|k| points[(start + k * stride) % m])
@@ -86,9 +76,7 @@ pub fn stride(s: &Surface<2>, start: usize, stride: usize) -> Result<Surface<2>>
 
 /// The closed polylines of `s` as point lists.
 pub fn loops_of(s: &Surface<2>) -> Result<Vec<Vec<Point<2>>>> {
-    let loops = s.loops().ok_or_else(|| {
-        Error::BadInput("boundary: the polylines are not closed and simple".into())
-    })?;
+    let loops = s.loops().ok_or(BoundaryError::NotClosed)?;
     Ok(loops
         .iter()
         .map(|l| l.iter().map(|&i| s.points[i as usize]).collect())
