@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use super::args::{create_out_dir, parse_spacing, write_text, ChanVeseArgs};
 use crate::boundary::{self, CarryParams};
-use crate::geometry::{Dim, Dimension, Point, Surface};
+use crate::geometry::{Dim, Dimension, FacetShape, Point, Surface};
 use crate::image::{self, Connectivity, SegmentParams, Side, Volume};
 use crate::io::{self, VolumeReadOptions as ReadOptions};
 use crate::levelset::{self, Contour, EvolveParams};
@@ -220,8 +220,11 @@ where
 
 /// A contour's vertices as the method takes them: in 2D resampled to `--vertices` per
 /// component (normal flow) or every `--stride`-th from `--start` (stride); in 3D all of them.
-fn sample<const D: usize>(a: &Args, s: Surface<D>) -> Result<Surface<D>> {
-    if D != 2 {
+fn sample<const D: usize>(a: &Args, s: Surface<D>) -> Result<Surface<D>>
+where
+    Dim<D>: Dimension<D>,
+{
+    if <Dim<D>>::FACET_SHAPE != FacetShape::Segment {
         return Ok(s);
     }
     let s2 = to2(&s);
@@ -324,7 +327,7 @@ where
 }
 
 fn points_csv<const D: usize>(s: &Surface<D>) -> String {
-    let mut out = String::from(if D == 2 { "id,x,y\n" } else { "id,x,y,z\n" });
+    let mut out = format!("id,{}\n", ["x", "y", "z"][..D].join(","));
     for (i, p) in s.points.iter().enumerate() {
         let _ = write!(out, "{i}");
         for c in p.iter() {
@@ -336,11 +339,7 @@ fn points_csv<const D: usize>(s: &Surface<D>) -> String {
 }
 
 fn movement_csv<const D: usize>(a: &Surface<D>, b: &Surface<D>) -> String {
-    let mut out = String::from(if D == 2 {
-        "id,dx,dy,distance\n"
-    } else {
-        "id,dx,dy,dz,distance\n"
-    });
+    let mut out = format!("id,{},distance\n", ["dx", "dy", "dz"][..D].join(","));
     for (i, (p, q)) in a.points.iter().zip(&b.points).enumerate() {
         let d = q - p;
         let _ = write!(out, "{i}");

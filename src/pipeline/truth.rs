@@ -5,7 +5,7 @@
 use rayon::prelude::*;
 
 use super::{Segmented, TrackError};
-use crate::geometry::{Dim, Dimension, Point, Surface};
+use crate::geometry::{barycentric_lattice, Dim, Dimension, Point, Surface};
 use crate::image::Volume;
 use crate::io::record::TruthDistance;
 use crate::levelset::{self, Contour, GridMap};
@@ -44,7 +44,7 @@ where
     for f in s.facets.chunks_exact(D) {
         let v: Vec<Point<D>> = f.iter().map(|&i| s.points[i as usize]).collect();
         if v.iter().all(is_ventricle) {
-            on_facets.extend(facet_samples(&v));
+            on_facets.extend(barycentric_lattice(&v, 4));
         }
     }
     let (mut far, mut sum) = (0.0f64, 0.0);
@@ -74,61 +74,4 @@ where
         mean_px: mean / h,
         hausdorff_px: haus / h,
     }))
-}
-
-/// Points of a facet (its `D` corners `v`) at barycentric weights of denominator 4.
-fn facet_samples<const D: usize>(v: &[Point<D>]) -> Vec<Point<D>> {
-    let mut out = Vec::new();
-    let mut w = [0usize; D];
-    compositions(&mut w, 0, 4, &mut |w| {
-        let mut p = v[0] * (w[0] as f64 / 4.0) + v[1] * (w[1] as f64 / 4.0);
-        for i in 2..D {
-            p += v[i] * (w[i] as f64 / 4.0);
-        }
-        out.push(p);
-    });
-    out
-}
-
-/// Calls `f` on every way of writing `left` as the sum of `w[at..]` (the last takes the rest),
-/// the earlier weights in the outer loops.
-fn compositions<const D: usize>(
-    w: &mut [usize; D],
-    at: usize,
-    left: usize,
-    f: &mut dyn FnMut(&[usize; D]),
-) {
-    if at + 1 == D {
-        w[at] = left;
-        f(w);
-        return;
-    }
-    for a in 0..=left {
-        w[at] = a;
-        compositions(w, at + 1, left - a, f);
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn facet_samples_cover_the_barycentric_grid() {
-        let tri = [
-            Point::<3>::new(0.0, 0.0, 0.0),
-            Point::<3>::new(4.0, 0.0, 0.0),
-            Point::<3>::new(0.0, 4.0, 0.0),
-        ];
-        let s = facet_samples(&tri);
-        assert_eq!(s.len(), 15);
-        assert!(s
-            .iter()
-            .all(|p| p.x >= 0.0 && p.y >= 0.0 && p.x + p.y <= 4.0));
-        let seg = [Point::<2>::new(0.0, 0.0), Point::<2>::new(4.0, 0.0)];
-        let s = facet_samples(&seg);
-        assert_eq!(s.len(), 5);
-        assert_eq!(s[0], Point::<2>::new(4.0, 0.0));
-        assert_eq!(s[4], Point::<2>::new(0.0, 0.0));
-    }
 }
