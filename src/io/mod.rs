@@ -22,6 +22,7 @@ mod legacy;
 mod obj;
 mod polyline_csv;
 mod pvd;
+mod tables;
 mod targets;
 mod vti;
 mod vtp;
@@ -35,6 +36,7 @@ pub use legacy::{
 pub use obj::{read_obj, write_obj};
 pub use polyline_csv::{parse_polyline_csv, polyline_csv, read_polyline_csv, write_polyline_csv};
 pub use pvd::write_pvd;
+pub use tables::{step_table_csv, step_table_markdown};
 pub use targets::{read_point_table, PointTable};
 pub use vti::read_vti;
 pub use vtp::{read_vtp, write_vtp};

@@ -7,6 +7,7 @@ pub use error::QualityError;
 
 mod metric;
 mod stats;
+mod step;
 
 pub mod improve;
 pub mod newton;
@@ -22,6 +23,7 @@ pub use objective::{
 };
 pub use pattern_search::{pattern_search, PatternSearchOptions, PatternSearchReport};
 pub use stats::{cell_qualities, QualityStats, HISTOGRAM_EDGES};
+pub use step::StepRecord;
 pub use untangle::{untangle, UntangleOptions, UntangleReport};
 
 /// Runs `op` on a thread of rayon's pool (in place when already on one). The optimizers make

@@ -6,8 +6,9 @@
 //! the two value arrays; re-assembly on a moved mesh ([`Stiffness::assemble`]) only recomputes
 //! the values, which is what small-step FEMWARP does at every step.
 
+use super::WarpError;
 use crate::geometry::{jacobian, Dim, Dimension, Mesh, Point};
-use crate::{Error, Result};
+use crate::Result;
 use rayon::prelude::*;
 
 /// Which points are prescribed (moved to targets) and which are free (solved for), with the
@@ -75,16 +76,14 @@ impl Partition {
         Dim<D>: Dimension<D>,
     {
         if self.is_prescribed.len() != mesh.n_points() {
-            return Err(Error::BadInput(format!(
-                "the prescribed-vertex mask has {} entries but the mesh has {} points",
-                self.is_prescribed.len(),
-                mesh.n_points()
-            )));
+            return Err(WarpError::MaskLength {
+                mask: self.is_prescribed.len(),
+                points: mesh.n_points(),
+            }
+            .into());
         }
         if self.prescribed.is_empty() {
-            return Err(Error::BadInput(
-                "no vertex is prescribed: the interior system A_I is singular".into(),
-            ));
+            return Err(WarpError::NothingPrescribed.into());
         }
         // Union-find over the cells' vertices; a component without a prescribed vertex leaves
         // its free vertices with a singular (pure Neumann) block of A_I.
@@ -126,11 +125,7 @@ impl Partition {
                 let size = (0..n)
                     .filter(|&q| used[q] && find(&mut parent, q as u32) == r)
                     .count();
-                return Err(Error::BadInput(format!(
-                    "the connected component of the mesh containing point {p} ({size} points) \
-                     has no prescribed vertex: A_I is singular; prescribe at least one of its \
-                     vertices"
-                )));
+                return Err(WarpError::UnconstrainedComponent { point: p, size }.into());
             }
         }
         Ok(())
@@ -265,6 +260,72 @@ impl Stiffness {
     where
         Dim<D>: Dimension<D>,
     {
+        let rows = RowColumns::of(mesh, part);
+        let (ai, ab) = rows.split(part)?;
+        let scatter = scatter_map(mesh, part, &ai, &ab);
+        let mut st = Stiffness { ai, ab, scatter };
+        st.assemble(mesh)?;
+        Ok(st)
+    }
+
+    /// Re-assembles the values on `mesh`'s current coordinates (same topology and partition as
+    /// at construction). Fails when a cell is degenerate or inverted.
+    pub fn assemble<const D: usize>(&mut self, mesh: &Mesh<D>) -> Result<()>
+    where
+        Dim<D>: Dimension<D>,
+    {
+        let nv = D + 1;
+        if self.scatter.len() != mesh.n_cells() * nv * nv {
+            return Err(WarpError::TopologyChanged.into());
+        }
+        self.ai.values.fill(0.0);
+        self.ab.values.fill(0.0);
+        let ai_nnz = self.ai.values.len();
+        for (c, cell) in mesh.cells.chunks_exact(nv).enumerate() {
+            let slots = &self.scatter[c * nv * nv..(c + 1) * nv * nv];
+            if slots.iter().all(|&s| s == u32::MAX) {
+                continue;
+            }
+            let mut x = [Point::<D>::zeros(); 4];
+            for (k, &v) in cell.iter().enumerate() {
+                x[k] = mesh.points[v as usize];
+            }
+            let Some(k) = local_stiffness::<D>(&x[..nv]) else {
+                return Err(WarpError::DegenerateCell { cell: c }.into());
+            };
+            for a in 0..nv {
+                for b in 0..nv {
+                    let s = slots[a * nv + b];
+                    if s == u32::MAX {
+                        continue;
+                    }
+                    let s = s as usize;
+                    if s < ai_nnz {
+                        self.ai.values[s] += k[a][b];
+                    } else {
+                        self.ab.values[s - ai_nnz] += k[a][b];
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The columns (point indices) of every free row of the stiffness matrix: row `i` is
+/// `points[start[i]..start[i] + len[i]]`, sorted and distinct.
+struct RowColumns {
+    start: Vec<u32>,
+    points: Vec<u32>,
+    len: Vec<usize>,
+}
+
+impl RowColumns {
+    /// The rows of `mesh`'s free vertices under `part`.
+    fn of<const D: usize>(mesh: &Mesh<D>, part: &Partition) -> Self
+    where
+        Dim<D>: Dimension<D>,
+    {
         let nv = D + 1;
         let n_free = part.free.len();
         // Count (with repetitions) the entries of each free row, then fill and deduplicate.
@@ -300,7 +361,7 @@ impl Stiffness {
             rows.push(head);
             rest = tail;
         }
-        let uniq: Vec<usize> = rows
+        let len: Vec<usize> = rows
             .par_iter_mut()
             .map(|r| {
                 r.sort_unstable();
@@ -315,7 +376,17 @@ impl Stiffness {
             })
             .collect();
         drop(rows);
-        // Split every row into its free and prescribed columns.
+        RowColumns {
+            start: count,
+            points: raw,
+            len,
+        }
+    }
+
+    /// `A_I` and `A_B` with these rows' pattern (values zero): every row split into its free
+    /// and its prescribed columns.
+    fn split(self, part: &Partition) -> Result<(CsrMatrix, CsrMatrix)> {
+        let n_free = self.len.len();
         let mut ai_ptr = Vec::with_capacity(n_free + 1);
         let mut ab_ptr = Vec::with_capacity(n_free + 1);
         ai_ptr.push(0u32);
@@ -323,8 +394,8 @@ impl Stiffness {
         let mut ai_col = Vec::new();
         let mut ab_col = Vec::new();
         for i in 0..n_free {
-            let s = count[i] as usize;
-            for &p in &raw[s..s + uniq[i]] {
+            let s = self.start[i] as usize;
+            for &p in &self.points[s..s + self.len[i]] {
                 if part.is_prescribed[p as usize] {
                     ab_col.push(part.slot[p as usize]);
                 } else {
@@ -334,14 +405,11 @@ impl Stiffness {
             ai_ptr.push(ai_col.len() as u32);
             ab_ptr.push(ab_col.len() as u32);
         }
-        drop(raw);
-        if ai_col.len() + ab_col.len() >= u32::MAX as usize {
-            return Err(Error::Failed(format!(
-                "the stiffness matrix has {} entries, more than 32-bit indices allow",
-                ai_col.len() + ab_col.len()
-            )));
+        drop(self);
+        let entries = ai_col.len() + ab_col.len();
+        if entries >= u32::MAX as usize {
+            return Err(WarpError::TooManyEntries { entries }.into());
         }
-        let ai_nnz = ai_col.len() as u32;
         let ai = CsrMatrix {
             n_rows: n_free,
             n_cols: n_free,
@@ -356,83 +424,49 @@ impl Stiffness {
             row_ptr: ab_ptr,
             col_idx: ab_col,
         };
-        // The scatter map: where each local entry of each cell lands.
-        let mut scatter = vec![u32::MAX; mesh.n_cells() * nv * nv];
-        scatter
-            .par_chunks_mut(nv * nv)
-            .zip(mesh.cells.par_chunks_exact(nv))
-            .for_each(|(slots, cell)| {
-                for (la, &a) in cell.iter().enumerate() {
-                    if part.is_prescribed[a as usize] {
-                        continue;
-                    }
-                    let r = part.slot[a as usize] as usize;
-                    for (lb, &b) in cell.iter().enumerate() {
-                        let col = part.slot[b as usize];
-                        // The column is in the row by construction (it came from this cell),
-                        // so the search cannot fail.
-                        slots[la * nv + lb] = if part.is_prescribed[b as usize] {
-                            let (s, e) = (ab.row_ptr[r] as usize, ab.row_ptr[r + 1] as usize);
-                            let k = ab.col_idx[s..e].binary_search(&col).unwrap_or(0);
-                            ai_nnz + (s + k) as u32
-                        } else {
-                            let (s, e) = (ai.row_ptr[r] as usize, ai.row_ptr[r + 1] as usize);
-                            (s + ai.col_idx[s..e].binary_search(&col).unwrap_or(0)) as u32
-                        };
-                    }
-                }
-            });
-        let mut st = Stiffness { ai, ab, scatter };
-        st.assemble(mesh)?;
-        Ok(st)
+        Ok((ai, ab))
     }
+}
 
-    /// Re-assembles the values on `mesh`'s current coordinates (same topology and partition as
-    /// at construction). Fails when a cell is degenerate or inverted.
-    pub fn assemble<const D: usize>(&mut self, mesh: &Mesh<D>) -> Result<()>
-    where
-        Dim<D>: Dimension<D>,
-    {
-        let nv = D + 1;
-        if self.scatter.len() != mesh.n_cells() * nv * nv {
-            return Err(Error::BadInput(
-                "the mesh topology changed since the stiffness pattern was built".into(),
-            ));
-        }
-        self.ai.values.fill(0.0);
-        self.ab.values.fill(0.0);
-        let ai_nnz = self.ai.values.len();
-        for (c, cell) in mesh.cells.chunks_exact(nv).enumerate() {
-            let slots = &self.scatter[c * nv * nv..(c + 1) * nv * nv];
-            if slots.iter().all(|&s| s == u32::MAX) {
-                continue;
-            }
-            let mut x = [Point::<D>::zeros(); 4];
-            for (k, &v) in cell.iter().enumerate() {
-                x[k] = mesh.points[v as usize];
-            }
-            let Some(k) = local_stiffness::<D>(&x[..nv]) else {
-                return Err(Error::Failed(format!(
-                    "cannot assemble the stiffness matrix: cell {c} is degenerate or inverted"
-                )));
-            };
-            for a in 0..nv {
-                for b in 0..nv {
-                    let s = slots[a * nv + b];
-                    if s == u32::MAX {
-                        continue;
-                    }
-                    let s = s as usize;
-                    if s < ai_nnz {
-                        self.ai.values[s] += k[a][b];
+/// The scatter map of [`Stiffness`]: where each local entry of each cell lands in the values
+/// of `ai` and `ab` (see `Stiffness::scatter`).
+fn scatter_map<const D: usize>(
+    mesh: &Mesh<D>,
+    part: &Partition,
+    ai: &CsrMatrix,
+    ab: &CsrMatrix,
+) -> Vec<u32>
+where
+    Dim<D>: Dimension<D>,
+{
+    let nv = D + 1;
+    let ai_nnz = ai.nnz() as u32;
+    let mut scatter = vec![u32::MAX; mesh.n_cells() * nv * nv];
+    scatter
+        .par_chunks_mut(nv * nv)
+        .zip(mesh.cells.par_chunks_exact(nv))
+        .for_each(|(slots, cell)| {
+            for (la, &a) in cell.iter().enumerate() {
+                if part.is_prescribed[a as usize] {
+                    continue;
+                }
+                let r = part.slot[a as usize] as usize;
+                for (lb, &b) in cell.iter().enumerate() {
+                    let col = part.slot[b as usize];
+                    // The column is in the row by construction (it came from this cell),
+                    // so the search cannot fail.
+                    slots[la * nv + lb] = if part.is_prescribed[b as usize] {
+                        let (s, e) = (ab.row_ptr[r] as usize, ab.row_ptr[r + 1] as usize);
+                        let k = ab.col_idx[s..e].binary_search(&col).unwrap_or(0);
+                        ai_nnz + (s + k) as u32
                     } else {
-                        self.ab.values[s - ai_nnz] += k[a][b];
-                    }
+                        let (s, e) = (ai.row_ptr[r] as usize, ai.row_ptr[r + 1] as usize);
+                        (s + ai.col_idx[s..e].binary_search(&col).unwrap_or(0)) as u32
+                    };
                 }
             }
-        }
-        Ok(())
-    }
+        });
+    scatter
 }
 
 #[cfg(test)]

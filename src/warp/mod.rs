@@ -2,7 +2,8 @@
 //! the Laplacian partitioned into free and prescribed vertices ([`assembly`]), the interior
 //! solve of eq. (5) with a direct and an iterative back end ([`solve`]), and the step control
 //! that halves toward the reached boundary until no cell inverts ([`step_control`]). One code
-//! path for triangles and tetrahedra.
+//! path for triangles and tetrahedra. Validity is geometry (`det > 0`); mesh quality reaches
+//! the step control from above, as the per-step hook and the observer.
 
 mod error;
 pub use error::WarpError;
@@ -16,7 +17,6 @@ pub use solve::{
     make_solver, Backend, DirectSolver, LinearSolver, PcgSolver, SolveInfo, SolverOptions,
 };
 pub use step_control::{
-    check_inputs, count_inverted, first_inverted, no_improvement, prescribed_positions,
-    step_table_csv, step_table_markdown, warp, Mode, Schedule, StepHook, StepInfo, StepObserver,
-    StepRecord, WarpOptions,
+    check_inputs, count_inverted, first_inverted, no_improvement, prescribed_positions, warp, Mode,
+    Schedule, StepHook, StepInfo, StepObserver, WarpOptions,
 };

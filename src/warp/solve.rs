@@ -11,7 +11,8 @@
 //! Right-hand sides are stored interleaved: entry `j * k + c` is row `j` of column `c`.
 
 use super::assembly::CsrMatrix;
-use crate::{Error, Result};
+use super::WarpError;
+use crate::Result;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, LltRef, SymbolicCholesky, SymmetricOrdering,
@@ -152,7 +153,9 @@ impl DirectSolver {
             SymmetricOrdering::Amd,
             Default::default(),
         )
-        .map_err(|e| Error::Failed(format!("symbolic Cholesky factorization failed: {e:?}")))?;
+        .map_err(|e| WarpError::SymbolicCholesky {
+            message: format!("{e:?}"),
+        })?;
         Ok(DirectSolver {
             symbolic,
             l_values: Vec::new(),
@@ -177,9 +180,7 @@ impl LinearSolver for DirectSolver {
         let req = self
             .symbolic
             .factorize_numeric_llt_scratch::<f64>(par, Default::default());
-        let mut buf = MemBuffer::try_new(req).map_err(|_| {
-            Error::Failed("out of memory for the Cholesky factorization workspace".into())
-        })?;
+        let mut buf = MemBuffer::try_new(req).map_err(|_| WarpError::FactorizationMemory)?;
         let a = SparseColMatRef::new(symbolic_view(ai), &ai.values);
         self.factored = false;
         self.symbolic
@@ -192,11 +193,8 @@ impl LinearSolver for DirectSolver {
                 MemStack::new(&mut buf),
                 Default::default(),
             )
-            .map_err(|e| {
-                Error::Failed(format!(
-                    "A_I is not positive definite (Cholesky failed: {e:?}); is every part of \
-                     the mesh connected to a prescribed vertex?"
-                ))
+            .map_err(|e| WarpError::NotPositiveDefinite {
+                message: format!("{e:?}"),
             })?;
         self.factored = true;
         Ok(())
@@ -211,7 +209,7 @@ impl LinearSolver for DirectSolver {
     ) -> Result<SolveInfo> {
         let n = ai.n_rows;
         if !self.factored {
-            return Err(Error::Failed("solve called before a factorization".into()));
+            return Err(WarpError::NotFactored.into());
         }
         let mut cm = vec![0.0; n * k];
         for j in 0..n {
@@ -221,7 +219,7 @@ impl LinearSolver for DirectSolver {
         }
         let par = Par::Seq;
         let mut buf = MemBuffer::try_new(self.symbolic.solve_in_place_scratch::<f64>(k, par))
-            .map_err(|_| Error::Failed("out of memory for the Cholesky solve".into()))?;
+            .map_err(|_| WarpError::SolveMemory)?;
         let rhs = MatMut::from_column_major_slice_mut(&mut cm, n, k);
         LltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(
             Conj::No,
@@ -262,10 +260,6 @@ impl PcgSolver {
         b: &mut [f64],
         scale: &[f64],
     ) -> Result<SolveInfo> {
-        // Rows per chunk of the parallel loops. The dot products are summed chunk by chunk and
-        // the chunks' sums added in order (not by rayon's `reduce`, whose tree follows the
-        // work splitting), so the iterates do not depend on the thread count.
-        const CH: usize = 2048;
         let n = ai.n_rows;
         let dinv = &self.inv_diag;
         // r = b, x = 0, z = M^-1 r, p = z.
@@ -273,142 +267,206 @@ impl PcgSolver {
         let mut x = vec![0.0; n * K];
         let mut p = vec![0.0; n * K];
         let mut q = vec![0.0; n * K];
-        let add = |a: [f64; K], b: [f64; K]| std::array::from_fn(|c| a[c] + b[c]);
-        let (rr0, rz0) = p
-            .par_chunks_mut(CH * K)
-            .zip(r.par_chunks(CH * K))
-            .enumerate()
-            .map(|(ch, (ps, rs))| {
-                let mut rr = [0.0; K];
-                let mut rz = [0.0; K];
-                for (i, (pi, ri)) in ps.chunks_exact_mut(K).zip(rs.chunks_exact(K)).enumerate() {
-                    let d = dinv[ch * CH + i];
-                    for c in 0..K {
-                        pi[c] = ri[c] * d;
-                        rr[c] += ri[c] * ri[c];
-                        rz[c] += ri[c] * pi[c];
-                    }
+        let (rr0, mut rz) = precondition_start::<K>(&mut p, &r, dinv);
+        let mut cols = Columns::<K>::new(&rr0, scale, self.rtol);
+        let mut it = 0;
+        while cols.active.iter().any(|&a| a) {
+            if it >= self.max_iterations {
+                return Err(WarpError::NotConverged {
+                    iterations: self.max_iterations,
+                    residual: cols.worst(),
+                    tolerance: self.rtol,
                 }
-                (rr, rz)
-            })
-            .collect::<Vec<_>>()
-            .into_iter()
-            .fold(([0.0; K], [0.0; K]), |a, b| (add(a.0, b.0), add(a.1, b.1)));
-        let mut rz = rz0;
-        let mut tol = [0.0; K];
-        let mut active = [false; K];
-        let mut ref_norm = [0.0; K];
-        let mut last_rel = [0.0; K];
+                .into());
+            }
+            it += 1;
+            ai.mul_interleaved(&p, &mut q, K);
+            let pq = column_dots::<K>(&p, &q);
+            let mut alpha = [0.0; K];
+            for c in 0..K {
+                if cols.active[c] {
+                    if pq[c].is_nan() || pq[c] <= 0.0 {
+                        return Err(WarpError::Breakdown.into());
+                    }
+                    alpha[c] = rz[c] / pq[c];
+                }
+            }
+            let (rr, rz_new) = advance::<K>(&mut x, &mut r, &p, &mut q, dinv, &alpha);
+            let mut beta = [0.0; K];
+            for c in 0..K {
+                if cols.active[c] {
+                    cols.last_rel[c] = rr[c].sqrt() / cols.ref_norm[c];
+                    if rr[c].sqrt() <= cols.tol[c] {
+                        cols.active[c] = false;
+                    }
+                    beta[c] = rz_new[c] / rz[c];
+                    rz[c] = rz_new[c];
+                }
+            }
+            new_directions::<K>(&mut p, &q, &cols.active, &beta);
+        }
+        b.copy_from_slice(&x);
+        Ok(SolveInfo {
+            iterations: it,
+            residual: cols.worst(),
+        })
+    }
+}
+
+// Rows per chunk of the parallel loops of conjugate gradients. The dot products are summed
+// chunk by chunk and the chunks' sums added in order (not by rayon's `reduce`, whose tree
+// follows the work splitting), so the iterates do not depend on the thread count.
+const CH: usize = 2048;
+
+/// Componentwise sum of two column arrays.
+fn add<const K: usize>(a: [f64; K], b: [f64; K]) -> [f64; K] {
+    std::array::from_fn(|c| a[c] + b[c])
+}
+
+/// Sums the chunks' pairs of column arrays in chunk order.
+fn add_pairs<const K: usize>(parts: Vec<([f64; K], [f64; K])>) -> ([f64; K], [f64; K]) {
+    parts
+        .into_iter()
+        .fold(([0.0; K], [0.0; K]), |a, b| (add(a.0, b.0), add(a.1, b.1)))
+}
+
+/// `p = M^-1 r`; returns `r.r` and `r.z` per column.
+fn precondition_start<const K: usize>(
+    p: &mut [f64],
+    r: &[f64],
+    dinv: &[f64],
+) -> ([f64; K], [f64; K]) {
+    let parts = p
+        .par_chunks_mut(CH * K)
+        .zip(r.par_chunks(CH * K))
+        .enumerate()
+        .map(|(ch, (ps, rs))| {
+            let mut rr = [0.0; K];
+            let mut rz = [0.0; K];
+            for (i, (pi, ri)) in ps.chunks_exact_mut(K).zip(rs.chunks_exact(K)).enumerate() {
+                let d = dinv[ch * CH + i];
+                for c in 0..K {
+                    pi[c] = ri[c] * d;
+                    rr[c] += ri[c] * ri[c];
+                    rz[c] += ri[c] * pi[c];
+                }
+            }
+            (rr, rz)
+        })
+        .collect::<Vec<_>>();
+    add_pairs(parts)
+}
+
+/// `p.q` per column.
+fn column_dots<const K: usize>(p: &[f64], q: &[f64]) -> [f64; K] {
+    p.par_chunks(CH * K)
+        .zip(q.par_chunks(CH * K))
+        .map(|(ps, qs)| {
+            let mut s = [0.0; K];
+            for (pi, qi) in ps.chunks_exact(K).zip(qs.chunks_exact(K)) {
+                for c in 0..K {
+                    s[c] += pi[c] * qi[c];
+                }
+            }
+            s
+        })
+        .collect::<Vec<_>>()
+        .into_iter()
+        .fold([0.0; K], add)
+}
+
+/// `x += alpha p; r -= alpha q; z = M^-1 r` (stored in `q`); returns the new `r.r` and `r.z`
+/// per column.
+fn advance<const K: usize>(
+    x: &mut [f64],
+    r: &mut [f64],
+    p: &[f64],
+    q: &mut [f64],
+    dinv: &[f64],
+    alpha: &[f64; K],
+) -> ([f64; K], [f64; K]) {
+    let parts = x
+        .par_chunks_mut(CH * K)
+        .zip(r.par_chunks_mut(CH * K))
+        .zip(p.par_chunks(CH * K).zip(q.par_chunks_mut(CH * K)))
+        .enumerate()
+        .map(|(ch, ((xs, rs), (ps, qs)))| {
+            let mut rr = [0.0; K];
+            let mut rz = [0.0; K];
+            for i in 0..xs.len() / K {
+                let d = dinv[ch * CH + i];
+                for c in 0..K {
+                    let o = i * K + c;
+                    xs[o] += alpha[c] * ps[o];
+                    rs[o] -= alpha[c] * qs[o];
+                    let z = rs[o] * d;
+                    qs[o] = z;
+                    rr[c] += rs[o] * rs[o];
+                    rz[c] += rs[o] * z;
+                }
+            }
+            (rr, rz)
+        })
+        .collect::<Vec<_>>();
+    add_pairs(parts)
+}
+
+/// `p = z + beta p` for the active columns; finished columns get `p = 0` so that their `x` no
+/// longer moves.
+fn new_directions<const K: usize>(p: &mut [f64], z: &[f64], active: &[bool; K], beta: &[f64; K]) {
+    p.par_chunks_mut(CH * K)
+        .zip(z.par_chunks(CH * K))
+        .for_each(|(ps, zs)| {
+            for (pi, zi) in ps.chunks_exact_mut(K).zip(zs.chunks_exact(K)) {
+                for c in 0..K {
+                    pi[c] = if active[c] {
+                        zi[c] + beta[c] * pi[c]
+                    } else {
+                        0.0
+                    };
+                }
+            }
+        });
+}
+
+/// The stopping state of each column of a conjugate-gradient solve.
+struct Columns<const K: usize> {
+    /// The absolute tolerance `rtol * ref_norm`.
+    tol: [f64; K],
+    /// Still iterating.
+    active: [bool; K],
+    /// The residual's reference norm (the given scale, or the norm of the right-hand side).
+    ref_norm: [f64; K],
+    /// The last relative residual.
+    last_rel: [f64; K],
+}
+
+impl<const K: usize> Columns<K> {
+    /// The columns at the start, from `r.r` of the right-hand sides.
+    fn new(rr0: &[f64; K], scale: &[f64], rtol: f64) -> Self {
+        let mut cols = Columns {
+            tol: [0.0; K],
+            active: [false; K],
+            ref_norm: [0.0; K],
+            last_rel: [0.0; K],
+        };
         for c in 0..K {
             let s = if scale[c] > 0.0 {
                 scale[c]
             } else {
                 rr0[c].sqrt()
             };
-            ref_norm[c] = s;
-            tol[c] = self.rtol * s;
-            active[c] = s > 0.0 && rr0[c].sqrt() > tol[c];
-            last_rel[c] = if s > 0.0 { rr0[c].sqrt() / s } else { 0.0 };
+            cols.ref_norm[c] = s;
+            cols.tol[c] = rtol * s;
+            cols.active[c] = s > 0.0 && rr0[c].sqrt() > cols.tol[c];
+            cols.last_rel[c] = if s > 0.0 { rr0[c].sqrt() / s } else { 0.0 };
         }
-        let mut it = 0;
-        while active.iter().any(|&a| a) {
-            if it >= self.max_iterations {
-                return Err(Error::Failed(format!(
-                    "conjugate gradients did not converge in {} iterations (relative \
-                     residual {:.2e}, tolerance {:.1e})",
-                    self.max_iterations,
-                    last_rel.iter().cloned().fold(0.0, f64::max),
-                    self.rtol
-                )));
-            }
-            it += 1;
-            ai.mul_interleaved(&p, &mut q, K);
-            let pq = p
-                .par_chunks(CH * K)
-                .zip(q.par_chunks(CH * K))
-                .map(|(ps, qs)| {
-                    let mut s = [0.0; K];
-                    for (pi, qi) in ps.chunks_exact(K).zip(qs.chunks_exact(K)) {
-                        for c in 0..K {
-                            s[c] += pi[c] * qi[c];
-                        }
-                    }
-                    s
-                })
-                .collect::<Vec<_>>()
-                .into_iter()
-                .fold([0.0; K], add);
-            let mut alpha = [0.0; K];
-            for c in 0..K {
-                if active[c] {
-                    if pq[c].is_nan() || pq[c] <= 0.0 {
-                        return Err(Error::Failed(
-                            "conjugate gradients broke down: A_I is not positive definite \
-                             (is every part of the mesh connected to a prescribed vertex?)"
-                                .into(),
-                        ));
-                    }
-                    alpha[c] = rz[c] / pq[c];
-                }
-            }
-            // x += alpha p; r -= alpha q; z = M^-1 r (stored in q); accumulate r.r and r.z.
-            let (rr, rz_new) = x
-                .par_chunks_mut(CH * K)
-                .zip(r.par_chunks_mut(CH * K))
-                .zip(p.par_chunks(CH * K).zip(q.par_chunks_mut(CH * K)))
-                .enumerate()
-                .map(|(ch, ((xs, rs), (ps, qs)))| {
-                    let mut rr = [0.0; K];
-                    let mut rz = [0.0; K];
-                    for i in 0..xs.len() / K {
-                        let d = dinv[ch * CH + i];
-                        for c in 0..K {
-                            let o = i * K + c;
-                            xs[o] += alpha[c] * ps[o];
-                            rs[o] -= alpha[c] * qs[o];
-                            let z = rs[o] * d;
-                            qs[o] = z;
-                            rr[c] += rs[o] * rs[o];
-                            rz[c] += rs[o] * z;
-                        }
-                    }
-                    (rr, rz)
-                })
-                .collect::<Vec<_>>()
-                .into_iter()
-                .fold(([0.0; K], [0.0; K]), |a, b| (add(a.0, b.0), add(a.1, b.1)));
-            let mut beta = [0.0; K];
-            for c in 0..K {
-                if active[c] {
-                    last_rel[c] = rr[c].sqrt() / ref_norm[c];
-                    if rr[c].sqrt() <= tol[c] {
-                        active[c] = false;
-                    }
-                    beta[c] = rz_new[c] / rz[c];
-                    rz[c] = rz_new[c];
-                }
-            }
-            // p = z + beta p for the active columns; finished columns get p = 0 so that their
-            // x no longer moves.
-            p.par_chunks_mut(CH * K)
-                .zip(q.par_chunks(CH * K))
-                .for_each(|(ps, zs)| {
-                    for (pi, zi) in ps.chunks_exact_mut(K).zip(zs.chunks_exact(K)) {
-                        for c in 0..K {
-                            pi[c] = if active[c] {
-                                zi[c] + beta[c] * pi[c]
-                            } else {
-                                0.0
-                            };
-                        }
-                    }
-                });
-        }
-        b.copy_from_slice(&x);
-        Ok(SolveInfo {
-            iterations: it,
-            residual: last_rel.iter().cloned().fold(0.0, f64::max),
-        })
+        cols
+    }
+
+    /// The largest relative residual.
+    fn worst(&self) -> f64 {
+        self.last_rel.iter().cloned().fold(0.0, f64::max)
     }
 }
 
@@ -420,9 +478,7 @@ impl LinearSolver for PcgSolver {
     fn update(&mut self, ai: &CsrMatrix) -> Result<()> {
         let d = ai.diagonal();
         if let Some(i) = d.iter().position(|&v| v.is_nan() || v <= 0.0) {
-            return Err(Error::Failed(format!(
-                "A_I has a non-positive diagonal entry at free vertex {i}"
-            )));
+            return Err(WarpError::NonPositiveDiagonal { vertex: i }.into());
         }
         self.inv_diag = d.iter().map(|v| 1.0 / v).collect();
         Ok(())
@@ -436,9 +492,7 @@ impl LinearSolver for PcgSolver {
         scale: &[f64],
     ) -> Result<SolveInfo> {
         if self.inv_diag.len() != ai.n_rows {
-            return Err(Error::Failed(
-                "solve called before the preconditioner set-up".into(),
-            ));
+            return Err(WarpError::NoPreconditioner.into());
         }
         match k {
             1 => self.run::<1>(ai, b, scale),

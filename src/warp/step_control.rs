@@ -10,10 +10,10 @@
 //! halvings.
 
 use super::assembly::{Partition, Stiffness};
-use super::solve::{make_solver, SolveInfo, SolverOptions};
+use super::solve::{make_solver, LinearSolver, SolveInfo, SolverOptions};
+use super::WarpError;
 use crate::geometry::{jacobian, Dim, Dimension, Mesh, Point};
-use crate::quality::QualityStats;
-use crate::{Error, Result};
+use crate::Result;
 use rayon::prelude::*;
 
 /// Which stiffness matrix each step uses: the scenario's `[warp] mode` and `warp --mode`.
@@ -130,7 +130,8 @@ impl WarpOptions {
     }
 }
 
-/// What the per-step hook and the observer learn about an accepted step.
+/// What the per-step hook and the observer learn about an accepted step; [`warp`] returns one
+/// per step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepInfo {
     /// Accepted steps so far, this one included (1, 2, ...).
@@ -152,26 +153,14 @@ pub struct StepInfo {
     pub solve: SolveInfo,
 }
 
-/// One row of the step table: the step and the mesh quality straight out of FEMWARP
-/// (`before`) and after the hook (`after`).
-#[derive(Debug, Clone, PartialEq)]
-pub struct StepRecord {
-    /// The step.
-    pub info: StepInfo,
-    /// Quality of the mesh straight out of FEMWARP.
-    pub before: QualityStats,
-    /// Quality after the per-step hook.
-    pub after: QualityStats,
-}
-
 /// The per-step hook of Algorithm 1 (line 23): called on every accepted mesh, it may move free
 /// vertices (mesh quality improvement) but must keep the prescribed ones and every cell valid.
 pub type StepHook<'a, const D: usize> = dyn FnMut(&mut Mesh<D>, &StepInfo) -> Result<()> + 'a;
 
-/// Sees every accepted step: its record, the mesh straight out of FEMWARP and the mesh after
-/// the hook (e.g. to write them). An error stops the warp.
+/// Sees every accepted step: the step, the mesh straight out of FEMWARP and the mesh after the
+/// hook (e.g. to write them, or to measure their quality). An error stops the warp.
 pub type StepObserver<'a, const D: usize> =
-    dyn FnMut(&StepRecord, &Mesh<D>, &Mesh<D>) -> Result<()> + 'a;
+    dyn FnMut(&StepInfo, &Mesh<D>, &Mesh<D>) -> Result<()> + 'a;
 
 /// Cells with `det <= 0`, counted in parallel.
 pub fn count_inverted<const D: usize>(points: &[Point<D>], cells: &[u32]) -> usize
@@ -223,62 +212,68 @@ pub fn check_inputs<const D: usize>(
 where
     Dim<D>: Dimension<D>,
 {
-    if let Some(c) = first_inverted(&mesh.points, &mesh.cells) {
-        let n = count_inverted(&mesh.points, &mesh.cells);
-        return Err(Error::BadInput(format!(
-            "the mesh is inverted at the start: {n} cells with det <= 0 (first: cell {c}); \
-             untangle it first with `ventrack improve --method untangle`"
-        )));
+    if let Some(first) = first_inverted(&mesh.points, &mesh.cells) {
+        let inverted = count_inverted(&mesh.points, &mesh.cells);
+        return Err(WarpError::InvertedStart { inverted, first }.into());
     }
     part.check(mesh)?;
     if targets.is_empty() {
-        return Err(Error::BadInput("no target given".into()));
+        return Err(WarpError::NoTarget.into());
     }
     let nb = part.prescribed.len();
     for (k, t) in targets.iter().enumerate() {
         if t.len() != nb {
-            return Err(Error::BadInput(format!(
-                "target {}: {} positions given for {nb} prescribed vertices",
-                k + 1,
-                t.len()
-            )));
+            return Err(WarpError::TargetLength {
+                target: k + 1,
+                given: t.len(),
+                prescribed: nb,
+            }
+            .into());
         }
         if let Some(i) = t.iter().position(|p| p.iter().any(|c| !c.is_finite())) {
-            return Err(Error::BadInput(format!(
-                "target {}: prescribed vertex {} (point {}) has a non-finite target",
-                k + 1,
-                i,
-                part.prescribed[i]
-            )));
+            return Err(WarpError::NonFiniteTarget {
+                target: k + 1,
+                vertex: i,
+                point: part.prescribed[i],
+            }
+            .into());
         }
     }
     // Cells with every vertex prescribed are moved rigidly by the targets alone.
     let mut pos = mesh.points.clone();
     for (k, t) in targets.iter().enumerate() {
-        for (i, &p) in part.prescribed.iter().enumerate() {
-            pos[p as usize] = t[i];
-        }
+        place_prescribed(&mut pos, part, t);
         let bad = mesh.cells.par_chunks_exact(D + 1).position_first(|cell| {
             cell.iter().all(|&v| part.is_prescribed[v as usize]) && cell_det::<D>(&pos, cell) <= 0.0
         });
         if let Some(c) = bad {
-            return Err(Error::BadInput(format!(
-                "cell {c} has all its vertices prescribed and is inverted at target {} \
-                 (vertices {:?}): no schedule can reach this target",
-                k + 1,
-                mesh.cell(c)
-            )));
+            return Err(WarpError::PrescribedCellInverted {
+                cell: c,
+                target: k + 1,
+                vertices: mesh.cell(c).to_vec(),
+            }
+            .into());
         }
     }
     Ok(())
 }
 
+/// Moves the prescribed vertices of `part` in `points` to `target` (partition order).
+fn place_prescribed<const D: usize>(points: &mut [Point<D>], part: &Partition, target: &[Point<D>])
+where
+    Dim<D>: Dimension<D>,
+{
+    for (i, &p) in part.prescribed.iter().enumerate() {
+        points[p as usize] = target[i];
+    }
+}
+
 /// Warps `mesh` through the schedule `targets` (each: the positions of the prescribed vertices
 /// of `part`, in partition order) with Algorithm 1's step control, calling `hook` on every
 /// accepted mesh and `observer` after it. On success `mesh` sits at the last target and the
-/// step table is returned. Hitting a limit (halvings, steps) is an [`Error::Failed`] saying
-/// where; the steps accepted before were all passed to `observer`, and `mesh` is left at the
-/// last accepted step.
+/// accepted steps are returned. Hitting a limit is a [`WarpError::StepLimit`] or
+/// [`WarpError::HalvingLimit`] saying where (exit code 1); the steps accepted before were all
+/// passed to `observer`, and `mesh` is left at the last accepted step.
 pub fn warp<const D: usize>(
     mesh: &mut Mesh<D>,
     part: &Partition,
@@ -286,157 +281,211 @@ pub fn warp<const D: usize>(
     opts: &WarpOptions,
     hook: &mut StepHook<'_, D>,
     observer: &mut StepObserver<'_, D>,
-) -> Result<Vec<StepRecord>>
+) -> Result<Vec<StepInfo>>
 where
     Dim<D>: Dimension<D>,
 {
     check_inputs(mesh, part, targets)?;
-    let nb = part.prescribed.len();
-    let nf = part.free.len();
-    let mut stiffness = Stiffness::new(mesh, part)?;
-    let mut solver = make_solver(&stiffness.ai, D, &opts.solver)?;
-    let start: Vec<Point<D>> = part
-        .prescribed
-        .iter()
-        .map(|&p| mesh.points[p as usize])
-        .collect();
-    let mut records = Vec::new();
-    let mut step = 0usize;
-    let mut fresh = true;
-    let mut trial = mesh.points.clone();
+    let mut stepper = Stepper::new(mesh, part, opts)?;
+    let start = prescribed_positions(mesh, part);
+    let mut steps = Vec::new();
     for (k, target) in targets.iter().enumerate() {
         let source = if k == 0 { &start } else { &targets[k - 1] };
-        // Position t on the leg: the boundary is source + t (target - source).
-        let mut t = 0.0f64;
-        if nf == 0 || source == target {
+        if part.free.is_empty() || source == target {
             // Nothing to solve (or nothing moves): place the boundary, no step.
-            for (i, &p) in part.prescribed.iter().enumerate() {
-                mesh.points[p as usize] = target[i];
-            }
+            place_prescribed(&mut mesh.points, part, target);
             continue;
         }
+        let leg = Leg { k, source, target };
+        // Position t on the leg: the boundary is source + t (target - source).
+        let mut t = 0.0f64;
         while t < 1.0 {
-            if step >= opts.max_steps {
-                return Err(Error::Failed(format!(
-                    "step limit reached: {} steps accepted and the mesh is at {:.6} of the way \
-                     from target {k} to target {} (schedule position {:.6}); raise \
-                     --max-steps or improve the mesh between steps",
-                    step,
-                    t,
-                    k + 1,
-                    k as f64 + t
-                )));
-            }
-            if opts.mode == Mode::SmallStep && !fresh {
-                stiffness.assemble(mesh)?;
-                solver.update(&stiffness.ai)?;
-            }
-            fresh = false;
-            // Displacement of the prescribed vertices for the full remaining step.
-            let mut db = vec![0.0; nb * D];
-            let mut centre = Point::<D>::zeros();
-            for (i, &p) in part.prescribed.iter().enumerate() {
-                let d = target[i] - mesh.points[p as usize];
-                db[i * D..i * D + D].copy_from_slice(d.as_slice());
-                centre += target[i];
-            }
-            centre /= nb as f64;
-            // rhs = -A_B dX_B; the tolerance reference is the right-hand side of eq. (5) for
-            // the absolute target coordinates (centred), as a solve from zero would see it.
-            let mut rhs = vec![0.0; nf * D];
-            stiffness.ab.mul_interleaved(&db, &mut rhs, D);
-            rhs.iter_mut().for_each(|v| *v = -*v);
-            let mut xb = vec![0.0; nb * D];
-            for (i, tp) in target.iter().enumerate() {
-                let d = tp - centre;
-                xb[i * D..i * D + D].copy_from_slice(d.as_slice());
-            }
-            let mut abs_rhs = vec![0.0; nf * D];
-            stiffness.ab.mul_interleaved(&xb, &mut abs_rhs, D);
-            let scale: Vec<f64> = (0..D)
-                .map(|c| {
-                    (0..nf)
-                        .map(|j| abs_rhs[j * D + c].powi(2))
-                        .sum::<f64>()
-                        .sqrt()
-                })
-                .collect();
-            drop(abs_rhs);
-            let info = solver.solve(&stiffness.ai, &mut rhs, D, &scale)?;
-            let di = rhs;
-            let from = k as f64 + t;
-            // Try h = 1, 1/2, 1/4, ... of the remaining way.
-            let mut h = 1.0f64;
-            let mut halvings = 0u32;
-            let mut inverted_full = 0usize;
-            loop {
-                trial.copy_from_slice(&mesh.points);
-                for (j, &p) in part.free.iter().enumerate() {
-                    for c in 0..D {
-                        trial[p as usize][c] += h * di[j * D + c];
-                    }
+            if steps.len() >= opts.max_steps {
+                return Err(WarpError::StepLimit {
+                    steps: steps.len(),
+                    leg: k,
+                    along: t,
+                    position: k as f64 + t,
                 }
-                let t_new = if halvings == 0 {
-                    1.0
-                } else {
-                    t + h * (1.0 - t)
-                };
-                for (i, &p) in part.prescribed.iter().enumerate() {
-                    trial[p as usize] = if halvings == 0 {
-                        target[i]
-                    } else {
-                        source[i] + (target[i] - source[i]) * t_new
-                    };
-                }
-                let inv = count_inverted(&trial, &mesh.cells);
-                if halvings == 0 {
-                    inverted_full = inv;
-                }
-                if inv == 0 {
-                    t = t_new;
-                    break;
-                }
-                if halvings >= opts.max_halvings {
-                    return Err(Error::Failed(format!(
-                        "halving limit reached: step {} toward target {} from schedule \
-                         position {:.6} still inverts {inv} cells after {halvings} halvings \
-                         (fraction {h:.3e}); {step} steps were accepted; the mesh needs \
-                         improvement between steps (--improve) or the motion is not reachable",
-                        step + 1,
-                        k + 1,
-                        k as f64 + t
-                    )));
-                }
-                halvings += 1;
-                h *= 0.5;
+                .into());
             }
-            std::mem::swap(&mut mesh.points, &mut trial);
-            step += 1;
-            let info = StepInfo {
-                step,
-                target: k + 1,
-                from,
-                to: k as f64 + t,
-                fraction: h,
-                halvings,
-                inverted_full_step: inverted_full,
-                solve: info,
-            };
-            let before = QualityStats::of(mesh);
+            let info = stepper.step(mesh, &leg, &mut t, steps.len())?;
             let deformed = mesh.clone();
             hook(mesh, &info)?;
             check_hook(mesh, &deformed, part, &info)?;
-            let after = QualityStats::of(mesh);
-            let record = StepRecord {
-                info,
-                before,
-                after,
-            };
-            observer(&record, &deformed, mesh)?;
-            records.push(record);
+            observer(&info, &deformed, mesh)?;
+            steps.push(info);
         }
     }
-    Ok(records)
+    Ok(steps)
+}
+
+/// One leg of the schedule: from `source` (target `k`, the initial mesh for 0) to `target`
+/// (target `k + 1`).
+struct Leg<'a, const D: usize> {
+    k: usize,
+    source: &'a [Point<D>],
+    target: &'a [Point<D>],
+}
+
+/// The state of the step control across steps: the stiffness matrix and its solver, and the
+/// trial positions of the halvings.
+struct Stepper<'a, const D: usize> {
+    part: &'a Partition,
+    opts: &'a WarpOptions,
+    stiffness: Stiffness,
+    solver: Box<dyn LinearSolver>,
+    /// The matrix was assembled on the current mesh (the first step only).
+    fresh: bool,
+    trial: Vec<Point<D>>,
+}
+
+impl<'a, const D: usize> Stepper<'a, D>
+where
+    Dim<D>: Dimension<D>,
+{
+    fn new(mesh: &Mesh<D>, part: &'a Partition, opts: &'a WarpOptions) -> Result<Self> {
+        let stiffness = Stiffness::new(mesh, part)?;
+        let solver = make_solver(&stiffness.ai, D, &opts.solver)?;
+        Ok(Stepper {
+            part,
+            opts,
+            stiffness,
+            solver,
+            fresh: true,
+            trial: mesh.points.clone(),
+        })
+    }
+
+    /// One accepted step from position `t` of `leg` (`accepted` steps before): solve for the
+    /// full remaining step, halve until no cell inverts, move `mesh` there and advance `t`.
+    fn step(
+        &mut self,
+        mesh: &mut Mesh<D>,
+        leg: &Leg<'_, D>,
+        t: &mut f64,
+        accepted: usize,
+    ) -> Result<StepInfo> {
+        if self.opts.mode == Mode::SmallStep && !self.fresh {
+            self.stiffness.assemble(mesh)?;
+            self.solver.update(&self.stiffness.ai)?;
+        }
+        self.fresh = false;
+        let (di, solve) = self.full_step(mesh, leg.target)?;
+        let from = leg.k as f64 + *t;
+        let (fraction, halvings, inverted_full_step) = self.halve(mesh, leg, t, &di, accepted)?;
+        std::mem::swap(&mut mesh.points, &mut self.trial);
+        Ok(StepInfo {
+            step: accepted + 1,
+            target: leg.k + 1,
+            from,
+            to: leg.k as f64 + *t,
+            fraction,
+            halvings,
+            inverted_full_step,
+            solve,
+        })
+    }
+
+    /// The displacement of the free vertices (interleaved) for the full remaining step to
+    /// `target`: `A_I dX_I = -A_B dX_B`.
+    fn full_step(&mut self, mesh: &Mesh<D>, target: &[Point<D>]) -> Result<(Vec<f64>, SolveInfo)> {
+        let part = self.part;
+        let (nb, nf) = (part.prescribed.len(), part.free.len());
+        // Displacement of the prescribed vertices for the full remaining step.
+        let mut db = vec![0.0; nb * D];
+        let mut centre = Point::<D>::zeros();
+        for (i, &p) in part.prescribed.iter().enumerate() {
+            let d = target[i] - mesh.points[p as usize];
+            db[i * D..i * D + D].copy_from_slice(d.as_slice());
+            centre += target[i];
+        }
+        centre /= nb as f64;
+        // rhs = -A_B dX_B; the tolerance reference is the right-hand side of eq. (5) for
+        // the absolute target coordinates (centred), as a solve from zero would see it.
+        let ab = &self.stiffness.ab;
+        let mut rhs = vec![0.0; nf * D];
+        ab.mul_interleaved(&db, &mut rhs, D);
+        rhs.iter_mut().for_each(|v| *v = -*v);
+        let mut xb = vec![0.0; nb * D];
+        for (i, tp) in target.iter().enumerate() {
+            let d = tp - centre;
+            xb[i * D..i * D + D].copy_from_slice(d.as_slice());
+        }
+        let mut abs_rhs = vec![0.0; nf * D];
+        ab.mul_interleaved(&xb, &mut abs_rhs, D);
+        let scale: Vec<f64> = (0..D)
+            .map(|c| {
+                (0..nf)
+                    .map(|j| abs_rhs[j * D + c].powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+            })
+            .collect();
+        drop(abs_rhs);
+        let info = self.solver.solve(&self.stiffness.ai, &mut rhs, D, &scale)?;
+        Ok((rhs, info))
+    }
+
+    /// Tries `h = 1, 1/2, 1/4, ...` of the remaining way from `t` along `di` until no cell of
+    /// the trial positions inverts; leaves them in `self.trial` and `t` at the position
+    /// reached. Returns the fraction, the halvings and the cells inverted by the full step.
+    fn halve(
+        &mut self,
+        mesh: &Mesh<D>,
+        leg: &Leg<'_, D>,
+        t: &mut f64,
+        di: &[f64],
+        accepted: usize,
+    ) -> Result<(f64, u32, usize)> {
+        let part = self.part;
+        let trial = &mut self.trial;
+        let mut h = 1.0f64;
+        let mut halvings = 0u32;
+        let mut inverted_full = 0usize;
+        loop {
+            trial.copy_from_slice(&mesh.points);
+            for (j, &p) in part.free.iter().enumerate() {
+                for c in 0..D {
+                    trial[p as usize][c] += h * di[j * D + c];
+                }
+            }
+            let t_new = if halvings == 0 {
+                1.0
+            } else {
+                *t + h * (1.0 - *t)
+            };
+            for (i, &p) in part.prescribed.iter().enumerate() {
+                trial[p as usize] = if halvings == 0 {
+                    leg.target[i]
+                } else {
+                    leg.source[i] + (leg.target[i] - leg.source[i]) * t_new
+                };
+            }
+            let inv = count_inverted(trial, &mesh.cells);
+            if halvings == 0 {
+                inverted_full = inv;
+            }
+            if inv == 0 {
+                *t = t_new;
+                return Ok((h, halvings, inverted_full));
+            }
+            if halvings >= self.opts.max_halvings {
+                return Err(WarpError::HalvingLimit {
+                    step: accepted + 1,
+                    target: leg.k + 1,
+                    position: leg.k as f64 + *t,
+                    inverted: inv,
+                    halvings,
+                    fraction: h,
+                    accepted,
+                }
+                .into());
+            }
+            halvings += 1;
+            h *= 0.5;
+        }
+    }
 }
 
 /// The hook may move only free vertices and must leave every cell valid.
@@ -449,27 +498,19 @@ fn check_hook<const D: usize>(
 where
     Dim<D>: Dimension<D>,
 {
+    let step = info.step;
     if mesh.cells != deformed.cells || mesh.points.len() != deformed.points.len() {
-        return Err(Error::Failed(format!(
-            "step {}: the per-step hook changed the mesh topology",
-            info.step
-        )));
+        return Err(WarpError::HookChangedTopology { step }.into());
     }
-    if let Some(&p) = part
+    let moved = part
         .prescribed
         .iter()
-        .find(|&&p| mesh.points[p as usize] != deformed.points[p as usize])
-    {
-        return Err(Error::Failed(format!(
-            "step {}: the per-step hook moved prescribed point {p}",
-            info.step
-        )));
+        .find(|&&p| mesh.points[p as usize] != deformed.points[p as usize]);
+    if let Some(&point) = moved {
+        return Err(WarpError::HookMovedPrescribed { step, point }.into());
     }
-    if let Some(c) = first_inverted(&mesh.points, &mesh.cells) {
-        return Err(Error::Failed(format!(
-            "step {}: the per-step hook inverted cell {c}",
-            info.step
-        )));
+    if let Some(cell) = first_inverted(&mesh.points, &mesh.cells) {
+        return Err(WarpError::HookInverted { step, cell }.into());
     }
     Ok(())
 }
@@ -490,69 +531,6 @@ where
         .collect()
 }
 
-/// The step table as CSV: one row per step with the quality statistics before and after the
-/// hook.
-pub fn step_table_csv(records: &[StepRecord]) -> String {
-    let mut s = String::from(
-        "step,target,from,to,fraction,halvings,inverted_full_step,cg_iterations,\
-         inverted_before,min_before,avg_before,rms_before,max_before,std_before,\
-         inverted_after,min_after,avg_after,rms_after,max_after,std_after\n",
-    );
-    for r in records {
-        let i = &r.info;
-        s.push_str(&format!(
-            "{},{},{},{},{:e},{},{},{},",
-            i.step,
-            i.target,
-            i.from,
-            i.to,
-            i.fraction,
-            i.halvings,
-            i.inverted_full_step,
-            i.solve.iterations
-        ));
-        for (q, last) in [(&r.before, false), (&r.after, true)] {
-            s.push_str(&format!(
-                "{},{:e},{:e},{:e},{:e},{:e}{}",
-                q.inverted,
-                q.min,
-                q.avg,
-                q.rms,
-                q.max,
-                q.std,
-                if last { "\n" } else { "," }
-            ));
-        }
-    }
-    s
-}
-
-/// The step table as Markdown (inverse mean ratio min / avg / rms / max / std before and after
-/// the hook).
-pub fn step_table_markdown(records: &[StepRecord]) -> String {
-    let mut s = String::from(
-        "| step | target | schedule position | fraction | halvings | inverted (full step) | \
-         inverted before | before: min / avg / rms / max / std | after: min / avg / rms / max / std |\n\
-         |---|---|---|---|---|---|---|---|---|\n",
-    );
-    for r in records {
-        let i = &r.info;
-        s.push_str(&format!(
-            "| {} | {} | {:.6} | {:.6} | {} | {} | {} | {} | {} |\n",
-            i.step,
-            i.target,
-            i.to,
-            i.fraction,
-            i.halvings,
-            i.inverted_full_step,
-            r.before.inverted,
-            r.before.table_row().replace(" | ", " / "),
-            r.after.table_row().replace(" | ", " / ")
-        ));
-    }
-    s
-}
-
 #[cfg(test)]
 mod tests {
     use super::super::assembly::tests::{jittered_cube, jittered_square};
@@ -569,7 +547,7 @@ mod tests {
         mesh: &mut Mesh<D>,
         targets: &[Vec<Point<D>>],
         opts: &WarpOptions,
-    ) -> Result<(Vec<StepRecord>, Vec<Mesh<D>>)>
+    ) -> Result<(Vec<StepInfo>, Vec<Mesh<D>>)>
     where
         Dim<D>: Dimension<D>,
     {
@@ -774,15 +752,15 @@ mod tests {
         let mut mesh = mesh0.clone();
         let (rec, meshes) =
             run(&mut mesh, std::slice::from_ref(&t), &WarpOptions::default()).unwrap();
-        assert!(rec[0].info.halvings > 0 && rec[0].info.inverted_full_step > 0);
+        assert!(rec[0].halvings > 0 && rec[0].inverted_full_step > 0);
         for m in &meshes {
             assert_eq!(count_inverted(&m.points, &m.cells), 0);
         }
         assert_eq!(prescribed_positions(&mesh, &part), t);
         // The schedule positions increase to exactly 1, each step from where the last ended.
-        assert!(rec.windows(2).all(|w| w[0].info.to == w[1].info.from));
-        assert!(rec.windows(2).all(|w| w[0].info.to < w[1].info.to));
-        assert_eq!(rec.last().unwrap().info.to, 1.0);
+        assert!(rec.windows(2).all(|w| w[0].to == w[1].from));
+        assert!(rec.windows(2).all(|w| w[0].to < w[1].to));
+        assert_eq!(rec.last().unwrap().to, 1.0);
     }
 
     #[test]
