@@ -5,6 +5,7 @@
 use super::newton::{feasible_newton, NewtonOptions, NewtonReport};
 use super::pattern_search::{pattern_search, PatternSearchOptions, PatternSearchReport};
 use super::untangle::{untangle, UntangleOptions, UntangleReport};
+use super::QualityError;
 use crate::geometry::{Dim, Dimension, Mesh};
 use crate::{Error, Result};
 
@@ -43,9 +44,10 @@ impl std::str::FromStr for Method {
     type Err = Error;
     fn from_str(s: &str) -> Result<Self> {
         <Method as clap::ValueEnum>::from_str(s, false).map_err(|_| {
-            Error::BadInput(format!(
-                "unknown improvement method '{s}' (expected none, newton, ps, untangle or all)"
-            ))
+            QualityError::UnknownMethod {
+                name: s.to_string(),
+            }
+            .into()
         })
     }
 }

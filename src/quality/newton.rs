@@ -5,8 +5,9 @@
 //! degenerate cell. Prescribed vertices never move and `f` never increases.
 
 use super::objective::{cell_q2_hessian_into, chunked_sum, CellHessian, Objective, Reference};
+use super::QualityError;
 use crate::geometry::{Dim, Dimension, Jacobian, Mesh, Point};
-use crate::{Error, Result};
+use crate::Result;
 use rayon::prelude::*;
 
 /// Parameters of [`feasible_newton`]; the defaults are Mesquite's `FeasibleNewton` constants.
@@ -184,13 +185,20 @@ where
     Some(h.q * h.q)
 }
 
-impl<const D: usize> BlockHessian<D>
-where
-    Dim<D>: Dimension<D>,
-{
-    fn new(obj: &Objective) -> Self {
+/// The block pattern of the Hessian over the free vertices, split at the diagonal (see
+/// [`BlockHessian`]).
+struct Pattern {
+    upper_start: Vec<u32>,
+    upper_col: Vec<u32>,
+    lower_start: Vec<u32>,
+    lower_col: Vec<u32>,
+}
+
+impl Pattern {
+    /// The pattern of `obj`: a block for every pair of free vertices sharing a cell, and the
+    /// diagonal.
+    fn of(obj: &Objective) -> Self {
         let nf = obj.free.len();
-        let nv = D + 1;
         let mut adj: Vec<Vec<u32>> = vec![Vec::new(); nf];
         for k in 0..obj.cells.len() {
             let cell = obj.cell(k);
@@ -219,6 +227,85 @@ where
             lower_start.push(lower_col.len() as u32);
             upper_start.push(upper_col.len() as u32);
         }
+        Pattern {
+            upper_start,
+            upper_col,
+            lower_start,
+            lower_col,
+        }
+    }
+}
+
+/// The row ranges and the assembly phases of [`BlockHessian`] (its `row_bounds` and `phases`):
+/// each objective cell goes to the phase and group of the ranges its free vertices lie in.
+fn assembly_phases(obj: &Objective) -> (Vec<usize>, Vec<Vec<Group>>) {
+    let nf = obj.free.len();
+    let n_ranges = nf.div_ceil(ASSEMBLY_ROWS).max(1);
+    let row_bounds: Vec<usize> = (0..=n_ranges)
+        .map(|p| (p * ASSEMBLY_ROWS).min(nf))
+        .collect();
+    let mut single: Vec<Vec<u32>> = vec![Vec::new(); n_ranges];
+    let mut pairs: Vec<Vec<u32>> = vec![Vec::new(); n_ranges];
+    let mut rest = Vec::new();
+    for k in 0..obj.cells.len() {
+        let (mut lo, mut hi) = (usize::MAX, 0);
+        for &v in obj.cell(k) {
+            let f = obj.free_index[v as usize];
+            if f != u32::MAX {
+                let p = f as usize / ASSEMBLY_ROWS;
+                lo = lo.min(p);
+                hi = hi.max(p);
+            }
+        }
+        // Every objective cell has a free vertex, so lo <= hi.
+        match hi.saturating_sub(lo) {
+            0 => single[lo].push(k as u32),
+            1 => pairs[lo].push(k as u32),
+            _ => rest.push(k as u32),
+        }
+    }
+    let groups = |width: usize, cells: Vec<(usize, Vec<u32>)>| -> Vec<Group> {
+        cells
+            .into_iter()
+            .filter(|(_, c)| !c.is_empty())
+            .map(|(first, cells)| Group {
+                first,
+                end: first + width,
+                cells,
+            })
+            .collect()
+    };
+    let mut even = Vec::new();
+    let mut odd = Vec::new();
+    for (p, c) in pairs.into_iter().enumerate() {
+        if p % 2 == 0 {
+            even.push((p, c));
+        } else {
+            odd.push((p, c));
+        }
+    }
+    let phases = vec![
+        groups(1, single.into_iter().enumerate().collect()),
+        groups(2, even),
+        groups(2, odd),
+        groups(n_ranges, vec![(0, rest)]),
+    ];
+    (row_bounds, phases)
+}
+
+impl<const D: usize> BlockHessian<D>
+where
+    Dim<D>: Dimension<D>,
+{
+    fn new(obj: &Objective) -> Self {
+        let nf = obj.free.len();
+        let nv = D + 1;
+        let Pattern {
+            upper_start,
+            upper_col,
+            lower_start,
+            lower_col,
+        } = Pattern::of(obj);
         // The slot of upper block `(r, c)`, `r <= c`.
         let find = |r: u32, c: u32| -> u32 {
             let (s, e) = (
@@ -249,56 +336,7 @@ where
             let (s, e) = (lower_start[r] as usize, lower_start[r + 1] as usize);
             mirror.extend(lower_col[s..e].iter().map(|&c| find(c, r as u32)));
         }
-        let n_ranges = nf.div_ceil(ASSEMBLY_ROWS).max(1);
-        let row_bounds: Vec<usize> = (0..=n_ranges)
-            .map(|p| (p * ASSEMBLY_ROWS).min(nf))
-            .collect();
-        let mut single: Vec<Vec<u32>> = vec![Vec::new(); n_ranges];
-        let mut pairs: Vec<Vec<u32>> = vec![Vec::new(); n_ranges];
-        let mut rest = Vec::new();
-        for k in 0..obj.cells.len() {
-            let (mut lo, mut hi) = (usize::MAX, 0);
-            for &v in obj.cell(k) {
-                let f = obj.free_index[v as usize];
-                if f != u32::MAX {
-                    let p = f as usize / ASSEMBLY_ROWS;
-                    lo = lo.min(p);
-                    hi = hi.max(p);
-                }
-            }
-            // Every objective cell has a free vertex, so lo <= hi.
-            match hi.saturating_sub(lo) {
-                0 => single[lo].push(k as u32),
-                1 => pairs[lo].push(k as u32),
-                _ => rest.push(k as u32),
-            }
-        }
-        let groups = |width: usize, cells: Vec<(usize, Vec<u32>)>| -> Vec<Group> {
-            cells
-                .into_iter()
-                .filter(|(_, c)| !c.is_empty())
-                .map(|(first, cells)| Group {
-                    first,
-                    end: first + width,
-                    cells,
-                })
-                .collect()
-        };
-        let mut even = Vec::new();
-        let mut odd = Vec::new();
-        for (p, c) in pairs.into_iter().enumerate() {
-            if p % 2 == 0 {
-                even.push((p, c));
-            } else {
-                odd.push((p, c));
-            }
-        }
-        let phases = vec![
-            groups(1, single.into_iter().enumerate().collect()),
-            groups(2, even),
-            groups(2, odd),
-            groups(n_ranges, vec![(0, rest)]),
-        ];
+        let (row_bounds, phases) = assembly_phases(obj);
         BlockHessian {
             upper: vec![Jacobian::<D>::zeros(); upper_col.len()],
             lower: vec![Jacobian::<D>::zeros(); lower_col.len()],
@@ -530,19 +568,22 @@ where
         .iter()
         .position(|p| p.iter().any(|c| !c.is_finite()))
     {
-        return Err(Error::BadInput(format!(
-            "point {p} has a non-finite coordinate: {what} needs a valid mesh"
-        )));
+        return Err(QualityError::NonFinitePoint {
+            point: p,
+            method: what.to_string(),
+        }
+        .into());
     }
     let bad: Vec<usize> = (0..mesh.n_cells())
         .filter(|&c| mesh.cell_det(c).partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater))
         .collect();
     if let Some(&first) = bad.first() {
-        return Err(Error::BadInput(format!(
-            "{} inverted or degenerate cell(s) (first: cell {first}): {what} needs a mesh without \
-             inverted cells; untangle it first (`ventrack improve --method untangle`)",
-            bad.len()
-        )));
+        return Err(QualityError::InvertedCells {
+            count: bad.len(),
+            first,
+            method: what.to_string(),
+        }
+        .into());
     }
     Ok(())
 }
@@ -601,87 +642,80 @@ pub fn feasible_newton<const D: usize>(
 where
     Dim<D>: Dimension<D>,
 {
-    super::on_pool(|| newton_on_pool(mesh, opts))
-}
-
-fn newton_on_pool<const D: usize>(mesh: &mut Mesh<D>, opts: &NewtonOptions) -> Result<NewtonReport>
-where
-    Dim<D>: Dimension<D>,
-{
-    check_valid(mesh, "feasible Newton")?;
-    let obj = Objective::new(mesh);
-    let nf = obj.free.len();
-    // Invariant: check_valid proved every cell positive, so f is defined.
-    let f0 = obj
-        .value(mesh)
-        .ok_or_else(|| Error::Failed("objective undefined on a valid mesh".into()))?;
-    let mut report = NewtonReport {
-        f_before: f0,
-        f_after: f0,
-        history: vec![f0],
-        iterations: 0,
-        cg_iterations: 0,
-        gradient_steps: 0,
-        free_vertices: nf,
-        cells: obj.n,
-        termination: Termination::NothingToDo,
-    };
-    if nf == 0 || obj.n == 0 {
-        return Ok(report);
-    }
-    let mut h = BlockHessian::new(&obj);
-    let mut g = vec![Point::<D>::zeros(); nf];
-    let mut d = vec![Point::<D>::zeros(); nf];
-    let mut x0 = vec![Point::<D>::zeros(); nf];
-    let mut f = f0;
-    report.termination = Termination::IterationLimit;
-    while report.iterations < opts.max_iterations {
-        let fk = h
-            .assemble(mesh, &obj, &mut g)
-            .ok_or_else(|| Error::Failed("feasible Newton reached an inverted cell".into()))?;
-        f = fk;
-        let gnorm = dot(&g, &g).sqrt();
-        if gnorm < opts.gradient_tol {
-            report.termination = Termination::SmallGradient;
-            break;
-        }
-        report.cg_iterations += cg_solve(&h, &g, &mut d, opts);
-        for (k, &p) in obj.free.iter().enumerate() {
-            x0[k] = mesh.points[p as usize];
-        }
-        let mut gd = dot(&g, &d);
-        let dn = dot(&d, &d).sqrt();
-        let mut accepted = None;
-        if gd < -1e-12 * gnorm * dn && gd.is_finite() {
-            accepted = line_search(mesh, &obj, &x0, &d, f, gd, opts);
-        }
-        if accepted.is_none() {
-            // The scaled gradient: -g / max(1, |g|^2), as Mesquite's fallback.
-            let scale = 1.0 / (gnorm * gnorm).max(1.0);
-            for (dk, gk) in d.iter_mut().zip(&g) {
-                *dk = -gk * scale;
-            }
-            gd = -gnorm * gnorm * scale;
-            accepted = line_search(mesh, &obj, &x0, &d, f, gd, opts);
-            if accepted.is_some() {
-                report.gradient_steps += 1;
-            }
-        }
-        let Some(fnew) = accepted else {
-            report.termination = Termination::LineSearchFailed;
-            break;
+    super::on_pool(|| {
+        check_valid(mesh, "feasible Newton")?;
+        let obj = Objective::new(mesh);
+        let nf = obj.free.len();
+        // Invariant: check_valid proved every cell positive, so f is defined.
+        let f0 = obj.value(mesh).ok_or(QualityError::ObjectiveUndefined)?;
+        let mut report = NewtonReport {
+            f_before: f0,
+            f_after: f0,
+            history: vec![f0],
+            iterations: 0,
+            cg_iterations: 0,
+            gradient_steps: 0,
+            free_vertices: nf,
+            cells: obj.n,
+            termination: Termination::NothingToDo,
         };
-        report.iterations += 1;
-        report.history.push(fnew);
-        let rel = (f - fnew).abs() / fnew;
-        f = fnew;
-        if rel < opts.tol {
-            report.termination = Termination::Converged;
-            break;
+        if nf == 0 || obj.n == 0 {
+            return Ok(report);
         }
-    }
-    report.f_after = f;
-    Ok(report)
+        let mut h = BlockHessian::new(&obj);
+        let mut g = vec![Point::<D>::zeros(); nf];
+        let mut d = vec![Point::<D>::zeros(); nf];
+        let mut x0 = vec![Point::<D>::zeros(); nf];
+        let mut f = f0;
+        report.termination = Termination::IterationLimit;
+        while report.iterations < opts.max_iterations {
+            let fk = h
+                .assemble(mesh, &obj, &mut g)
+                .ok_or(QualityError::NewtonInverted)?;
+            f = fk;
+            let gnorm = dot(&g, &g).sqrt();
+            if gnorm < opts.gradient_tol {
+                report.termination = Termination::SmallGradient;
+                break;
+            }
+            report.cg_iterations += cg_solve(&h, &g, &mut d, opts);
+            for (k, &p) in obj.free.iter().enumerate() {
+                x0[k] = mesh.points[p as usize];
+            }
+            let mut gd = dot(&g, &d);
+            let dn = dot(&d, &d).sqrt();
+            let mut accepted = None;
+            if gd < -1e-12 * gnorm * dn && gd.is_finite() {
+                accepted = line_search(mesh, &obj, &x0, &d, f, gd, opts);
+            }
+            if accepted.is_none() {
+                // The scaled gradient: -g / max(1, |g|^2), as Mesquite's fallback.
+                let scale = 1.0 / (gnorm * gnorm).max(1.0);
+                for (dk, gk) in d.iter_mut().zip(&g) {
+                    *dk = -gk * scale;
+                }
+                gd = -gnorm * gnorm * scale;
+                accepted = line_search(mesh, &obj, &x0, &d, f, gd, opts);
+                if accepted.is_some() {
+                    report.gradient_steps += 1;
+                }
+            }
+            let Some(fnew) = accepted else {
+                report.termination = Termination::LineSearchFailed;
+                break;
+            };
+            report.iterations += 1;
+            report.history.push(fnew);
+            let rel = (f - fnew).abs() / fnew;
+            f = fnew;
+            if rel < opts.tol {
+                report.termination = Termination::Converged;
+                break;
+            }
+        }
+        report.f_after = f;
+        Ok(report)
+    })
 }
 
 #[cfg(test)]

@@ -243,71 +243,63 @@ pub fn pattern_search<const D: usize>(
 where
     Dim<D>: Dimension<D>,
 {
-    super::on_pool(|| pattern_search_on_pool(mesh, opts))
-}
-
-fn pattern_search_on_pool<const D: usize>(
-    mesh: &mut Mesh<D>,
-    opts: &PatternSearchOptions,
-) -> Result<PatternSearchReport>
-where
-    Dim<D>: Dimension<D>,
-{
-    check_valid(mesh, "pattern search")?;
-    let stars = Stars::new(mesh);
-    let (worst_before, avg_before) = worst_and_avg(mesh);
-    let mut report = PatternSearchReport {
-        worst_before,
-        worst_after: worst_before,
-        avg_before,
-        avg_after: avg_before,
-        passes: 0,
-        moves: 0,
-    };
-    let candidates: Vec<usize> = (0..mesh.n_cells())
-        .filter(|&c| {
-            mesh.cell(c)
-                .iter()
-                .any(|&v| !mesh.is_prescribed(v as usize))
-        })
-        .collect();
-    if candidates.is_empty() {
-        return Ok(report);
-    }
-    let mut worst = worst_before;
-    while report.passes < opts.max_passes {
-        report.passes += 1;
-        let q = super::cell_qualities(mesh);
-        let mut order = candidates.clone();
-        let k = opts.worst_cells.clamp(1, order.len());
-        order.select_nth_unstable_by(k - 1, |&a, &b| q[b].q.total_cmp(&q[a].q).then(a.cmp(&b)));
-        order.truncate(k);
-        order.sort_by(|&a, &b| q[b].q.total_cmp(&q[a].q).then(a.cmp(&b)));
-        let mut verts: Vec<usize> = Vec::new();
-        for &c in &order {
-            for &v in mesh.cell(c) {
-                let v = v as usize;
-                if !mesh.is_prescribed(v) && !verts.contains(&v) {
-                    verts.push(v);
+    super::on_pool(|| {
+        check_valid(mesh, "pattern search")?;
+        let stars = Stars::new(mesh);
+        let (worst_before, avg_before) = worst_and_avg(mesh);
+        let mut report = PatternSearchReport {
+            worst_before,
+            worst_after: worst_before,
+            avg_before,
+            avg_after: avg_before,
+            passes: 0,
+            moves: 0,
+        };
+        let candidates: Vec<usize> = (0..mesh.n_cells())
+            .filter(|&c| {
+                mesh.cell(c)
+                    .iter()
+                    .any(|&v| !mesh.is_prescribed(v as usize))
+            })
+            .collect();
+        if candidates.is_empty() {
+            return Ok(report);
+        }
+        let mut worst = worst_before;
+        while report.passes < opts.max_passes {
+            report.passes += 1;
+            let q = super::cell_qualities(mesh);
+            let mut order = candidates.clone();
+            let k = opts.worst_cells.clamp(1, order.len());
+            order.select_nth_unstable_by(k - 1, |&a, &b| q[b].q.total_cmp(&q[a].q).then(a.cmp(&b)));
+            order.truncate(k);
+            order.sort_by(|&a, &b| q[b].q.total_cmp(&q[a].q).then(a.cmp(&b)));
+            let mut verts: Vec<usize> = Vec::new();
+            for &c in &order {
+                for &v in mesh.cell(c) {
+                    let v = v as usize;
+                    if !mesh.is_prescribed(v) && !verts.contains(&v) {
+                        verts.push(v);
+                    }
                 }
             }
-        }
-        for v in verts {
-            if search_vertex(mesh, &stars, v, opts) {
-                report.moves += 1;
+            for v in verts {
+                if search_vertex(mesh, &stars, v, opts) {
+                    report.moves += 1;
+                }
+            }
+            let (w, _) = worst_and_avg(mesh);
+            let improved = w < worst * (1.0 - opts.tol);
+            worst = worst.min(w);
+            if !improved {
+                break;
             }
         }
-        let (w, _) = worst_and_avg(mesh);
-        let improved = w < worst * (1.0 - opts.tol);
-        worst = worst.min(w);
-        if !improved {
-            break;
-        }
-    }
-    let (w, a) = worst_and_avg(mesh);
-    report.worst_after = w;
-    report.avg_after = a;
-    Ok(report)
+        let (w, a) = worst_and_avg(mesh);
+        report.worst_after = w;
+        report.avg_after = a;
+        Ok(report)
+    })
 }
 
 #[cfg(test)]

@@ -5,8 +5,9 @@
 //! quadratic solved by a few active-set least-squares steps.
 
 use super::pattern_search::Stars;
+use super::QualityError;
 use crate::geometry::{jacobian, Dim, Dimension, Mesh, Point};
-use crate::{Error, Result};
+use crate::Result;
 
 /// Parameters of [`untangle`].
 #[derive(Debug, Clone, PartialEq)]
@@ -136,7 +137,8 @@ where
 }
 
 /// Removes the inverted cells of a mesh by moving its free vertices (prescribed vertices stay
-/// bit-for-bit). Fails with [`Error::Failed`] when inverted cells remain after `max_sweeps`
+/// bit-for-bit). Fails with [`QualityError::UntangleIncomplete`] (exit code 1) when inverted
+/// cells remain after `max_sweeps`
 /// (for instance a cell whose vertices are all prescribed).
 pub fn untangle<const D: usize>(
     mesh: &mut Mesh<D>,
@@ -145,81 +147,72 @@ pub fn untangle<const D: usize>(
 where
     Dim<D>: Dimension<D>,
 {
-    super::on_pool(|| untangle_on_pool(mesh, opts))
-}
-
-fn untangle_on_pool<const D: usize>(
-    mesh: &mut Mesh<D>,
-    opts: &UntangleOptions,
-) -> Result<UntangleReport>
-where
-    Dim<D>: Dimension<D>,
-{
-    if let Some(p) = mesh
-        .points
-        .iter()
-        .position(|p| p.iter().any(|c| !c.is_finite()))
-    {
-        return Err(Error::BadInput(format!(
-            "point {p} has a non-finite coordinate: cannot untangle"
-        )));
-    }
-    let bad_cells = |m: &Mesh<D>| (0..m.n_cells()).filter(|&c| is_bad(m, c)).count();
-    let inverted_before = bad_cells(mesh);
-    let mut report = UntangleReport {
-        inverted_before,
-        inverted_after: inverted_before,
-        sweeps: 0,
-    };
-    if inverted_before == 0 {
-        return Ok(report);
-    }
-    let w_det = <Dim<D>>::reference_det();
-    let beta: Vec<f64> = (0..mesh.n_cells())
-        .map(|c| {
-            let x = mesh.cell_points(c);
-            let l2 = <Dim<D>>::EDGES
-                .iter()
-                .map(|e| (x[e[0]] - x[e[1]]).norm_squared())
-                .sum::<f64>()
-                / <Dim<D>>::EDGES.len() as f64;
-            opts.beta * w_det * l2.powf(D as f64 / 2.0)
-        })
-        .collect();
-    let stars = Stars::new(mesh);
-    while report.sweeps < opts.max_sweeps && report.inverted_after > 0 {
-        report.sweeps += 1;
-        // The free vertices of the cells below target, and of their neighbours' cells once
-        // a sweep has not been enough.
-        let mut verts: Vec<usize> = Vec::new();
-        let mut mark = vec![false; mesh.n_points()];
-        for (c, &b) in beta.iter().enumerate() {
-            if mesh.cell_det(c) < b && (report.sweeps > 1 || is_bad(mesh, c)) {
-                for &v in mesh.cell(c) {
-                    let v = v as usize;
-                    if !mesh.is_prescribed(v) && !mark[v] {
-                        mark[v] = true;
-                        verts.push(v);
+    super::on_pool(|| {
+        if let Some(p) = mesh
+            .points
+            .iter()
+            .position(|p| p.iter().any(|c| !c.is_finite()))
+        {
+            return Err(QualityError::UntangleNonFinite { point: p }.into());
+        }
+        let bad_cells = |m: &Mesh<D>| (0..m.n_cells()).filter(|&c| is_bad(m, c)).count();
+        let inverted_before = bad_cells(mesh);
+        let mut report = UntangleReport {
+            inverted_before,
+            inverted_after: inverted_before,
+            sweeps: 0,
+        };
+        if inverted_before == 0 {
+            return Ok(report);
+        }
+        let w_det = <Dim<D>>::reference_det();
+        let beta: Vec<f64> = (0..mesh.n_cells())
+            .map(|c| {
+                let x = mesh.cell_points(c);
+                let l2 = <Dim<D>>::EDGES
+                    .iter()
+                    .map(|e| (x[e[0]] - x[e[1]]).norm_squared())
+                    .sum::<f64>()
+                    / <Dim<D>>::EDGES.len() as f64;
+                opts.beta * w_det * l2.powf(D as f64 / 2.0)
+            })
+            .collect();
+        let stars = Stars::new(mesh);
+        while report.sweeps < opts.max_sweeps && report.inverted_after > 0 {
+            report.sweeps += 1;
+            // The free vertices of the cells below target, and of their neighbours' cells once
+            // a sweep has not been enough.
+            let mut verts: Vec<usize> = Vec::new();
+            let mut mark = vec![false; mesh.n_points()];
+            for (c, &b) in beta.iter().enumerate() {
+                if mesh.cell_det(c) < b && (report.sweeps > 1 || is_bad(mesh, c)) {
+                    for &v in mesh.cell(c) {
+                        let v = v as usize;
+                        if !mesh.is_prescribed(v) && !mark[v] {
+                            mark[v] = true;
+                            verts.push(v);
+                        }
                     }
                 }
             }
+            if verts.is_empty() {
+                break;
+            }
+            for v in verts {
+                relax_vertex(mesh, &stars, v, &beta);
+            }
+            report.inverted_after = bad_cells(mesh);
         }
-        if verts.is_empty() {
-            break;
+        if report.inverted_after > 0 {
+            return Err(QualityError::UntangleIncomplete {
+                left: report.inverted_after,
+                before: report.inverted_before,
+                sweeps: report.sweeps,
+            }
+            .into());
         }
-        for v in verts {
-            relax_vertex(mesh, &stars, v, &beta);
-        }
-        report.inverted_after = bad_cells(mesh);
-    }
-    if report.inverted_after > 0 {
-        return Err(Error::Failed(format!(
-            "untangling left {} of {} inverted cells after {} sweeps (cells whose vertices are \
-             all prescribed cannot be untangled)",
-            report.inverted_after, report.inverted_before, report.sweeps
-        )));
-    }
-    Ok(report)
+        Ok(report)
+    })
 }
 
 #[cfg(test)]
