@@ -130,10 +130,11 @@ pub fn distance_transform_edt(features: &[bool], dims: [usize; 3], spacing: [f64
     g
 }
 
-/// Signed distance of a mask (values > 0 inside), world units: negative inside, positive
-/// outside, `d(x, inside) - d(x, outside)` (so the zero level is midway between the last
-/// voxel in and the first voxel out, up to half a voxel).
-pub fn signed_distance(mask: &Volume) -> Vec<f64> {
+/// Signed distance values of a mask (values > 0 inside), world units: negative inside,
+/// positive outside, `d(x, inside) - d(x, outside)` (so the zero level is midway between the
+/// last voxel in and the first voxel out, up to half a voxel). Plain values for the image
+/// module; the level set of a mask is [`crate::levelset::signed_distance`].
+pub fn signed_distance_values(mask: &Volume) -> Vec<f64> {
     let inside: Vec<bool> = mask.data.iter().map(|&v| v > 0.0).collect();
     let outside: Vec<bool> = inside.iter().map(|&b| !b).collect();
     let to_in = distance_transform_edt(&inside, mask.dims, mask.spacing);
@@ -178,7 +179,7 @@ mod tests {
     }
 
     #[test]
-    fn signed_distance_of_a_disc_is_close_to_the_radial_distance() {
+    fn signed_distance_values_of_a_disc_are_close_to_the_radial_distance() {
         let mut m = Volume::filled([41, 41, 1], 0.0);
         for y in 0..41 {
             for x in 0..41 {
@@ -186,7 +187,7 @@ mod tests {
                 m.set(x, y, 0, (r <= 10.0) as u8 as f32);
             }
         }
-        let s = signed_distance(&m);
+        let s = signed_distance_values(&m);
         for y in 0..41 {
             for x in 0..41 {
                 let r = ((x as f64 - 20.0).powi(2) + (y as f64 - 20.0).powi(2)).sqrt();

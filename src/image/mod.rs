@@ -16,7 +16,7 @@ mod segment;
 mod volume;
 
 pub use dicom::read_dicom_series;
-pub use distance::{distance_transform_edt, signed_distance};
+pub use distance::{distance_transform_edt, signed_distance_values};
 pub use filter::{mean_filter, median_filter};
 pub use io::{
     natural_cmp, read_volume, write_mask, write_mask_png, write_nifti, write_png, write_volume,

@@ -34,7 +34,7 @@
 use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
 use rand::{Rng, SeedableRng};
 
-use super::distance::signed_distance;
+use super::distance::signed_distance_values;
 use super::filter::mean_filter;
 use super::register::Transform;
 use super::segment::mask_measure;
@@ -156,7 +156,12 @@ pub fn phantom(
     let h = image.spacing;
     let is_2d = image.is_2d();
     let smooth = |m: &Volume| -> Result<Vec<f64>> {
-        let sd = image.with_data(signed_distance(m).iter().map(|&v| v as f32).collect());
+        let sd = image.with_data(
+            signed_distance_values(m)
+                .iter()
+                .map(|&v| v as f32)
+                .collect(),
+        );
         Ok(mean_filter(&sd, 3)?
             .data
             .into_iter()

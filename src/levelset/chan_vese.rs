@@ -17,7 +17,7 @@
 //! defaults are scikit-image's (`nu = 0`, `epsilon = 1` are fixed there).
 
 use super::distance::{min_spacing, signed_distance};
-use crate::error::Error;
+use super::LevelSetError;
 use crate::image::Volume;
 use crate::Result;
 
@@ -125,49 +125,9 @@ pub fn chan_vese(
     init: &InitLevelSet,
 ) -> Result<ChanVeseResult> {
     let p = params;
-    if image.is_empty() {
-        return Err(Error::BadInput("Chan-Vese: empty image".into()));
-    }
-    if image.data.iter().any(|v| !v.is_finite()) {
-        return Err(Error::BadInput(
-            "Chan-Vese: the image has non-finite values".into(),
-        ));
-    }
-    if !(p.dt > 0.0 && p.epsilon > 0.0 && p.mu >= 0.0 && p.tol >= 0.0) {
-        return Err(Error::BadInput(format!(
-            "Chan-Vese: need dt > 0, epsilon > 0, mu >= 0, tol >= 0 (got {p:?})"
-        )));
-    }
+    check_chan_vese(image, p)?;
     // The paper's sign (positive inside) internally.
-    let phi64: Vec<f64> = match init {
-        InitLevelSet::Checkerboard => checkerboard(image)
-            .data
-            .iter()
-            .map(|&v| -(v as f64))
-            .collect(),
-        InitLevelSet::Mask(m) | InitLevelSet::LevelSet(m) => {
-            if m.dims != image.dims {
-                return Err(Error::BadInput(format!(
-                    "Chan-Vese: the starting level set has size {:?}, the image {:?}",
-                    m.dims, image.dims
-                )));
-            }
-            if let InitLevelSet::Mask(_) = init {
-                let sd = signed_distance(m).ok_or_else(|| {
-                    Error::BadInput("Chan-Vese: the starting mask is empty or full".into())
-                })?;
-                let h = min_spacing(m);
-                sd.data.iter().map(|&v| -(v as f64) / h).collect()
-            } else {
-                if m.data.iter().any(|v| !v.is_finite()) {
-                    return Err(Error::BadInput(
-                        "Chan-Vese: the starting level set has non-finite values".into(),
-                    ));
-                }
-                m.data.iter().map(|&v| -(v as f64)).collect()
-            }
-        }
-    };
+    let phi64 = paper_start(image, init)?;
     // Image scaled to [0, 1] as scikit-image does.
     let (lo, hi) = image
         .data
@@ -219,15 +179,11 @@ pub fn chan_vese(
         iterations += 1;
     }
     if n_in == 0 || n_in == n {
-        return Err(Error::BadInput(format!(
-            "Chan-Vese: the level set vanished after {iterations} iterations (the segmentation \
-             is {}); try another starting level set or smaller mu",
-            if n_in == 0 {
-                "empty"
-            } else {
-                "the whole image"
-            }
-        )));
+        return Err(LevelSetError::Vanished {
+            iterations,
+            whole: n_in == n,
+        }
+        .into());
     }
     let (c1, c2) = means(s_in, n_in);
     Ok(ChanVeseResult {
@@ -236,6 +192,51 @@ pub fn chan_vese(
         converged: phivar <= p.tol,
         c1,
         c2,
+    })
+}
+
+/// The input checks of [`chan_vese`].
+fn check_chan_vese(image: &Volume, p: &ChanVeseParams) -> Result<()> {
+    if image.is_empty() {
+        return Err(LevelSetError::EmptyImage.into());
+    }
+    if image.data.iter().any(|v| !v.is_finite()) {
+        return Err(LevelSetError::NonFiniteImage.into());
+    }
+    if !(p.dt > 0.0 && p.epsilon > 0.0 && p.mu >= 0.0 && p.tol >= 0.0) {
+        return Err(LevelSetError::BadChanVeseParams { params: *p }.into());
+    }
+    Ok(())
+}
+
+/// The starting level set of [`chan_vese`] on `image`'s grid, in the paper's sign (positive
+/// inside).
+fn paper_start(image: &Volume, init: &InitLevelSet) -> Result<Vec<f64>> {
+    Ok(match init {
+        InitLevelSet::Checkerboard => checkerboard(image)
+            .data
+            .iter()
+            .map(|&v| -(v as f64))
+            .collect(),
+        InitLevelSet::Mask(m) | InitLevelSet::LevelSet(m) => {
+            if m.dims != image.dims {
+                return Err(LevelSetError::InitSize {
+                    init: m.dims,
+                    image: image.dims,
+                }
+                .into());
+            }
+            if let InitLevelSet::Mask(_) = init {
+                let sd = signed_distance(m).ok_or(LevelSetError::EmptyMask)?;
+                let h = min_spacing(m);
+                sd.data.iter().map(|&v| -(v as f64) / h).collect()
+            } else {
+                if m.data.iter().any(|v| !v.is_finite()) {
+                    return Err(LevelSetError::NonFiniteInit.into());
+                }
+                m.data.iter().map(|&v| -(v as f64)).collect()
+            }
+        }
     })
 }
 
@@ -400,6 +401,7 @@ fn step<const THREE: bool>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Error;
 
     /// Two-level image with noise: a bright disk (2D) or ball (3D) on a dark background.
     fn phantom(dims: [usize; 3], r: f64) -> (Volume, Vec<bool>) {
@@ -475,7 +477,7 @@ mod tests {
         let p = ChanVeseParams::default();
         assert!(matches!(
             chan_vese(&img, &p, &InitLevelSet::LevelSet(other)),
-            Err(Error::BadInput(_))
+            Err(Error::LevelSet(LevelSetError::InitSize { .. }))
         ));
         let mut nan = img.clone();
         nan.data[3] = f32::NAN;

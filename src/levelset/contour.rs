@@ -9,7 +9,7 @@
 //! from a grid point so that no two contour vertices coincide.
 
 use super::grid::GridMap;
-use crate::error::Error;
+use super::LevelSetError;
 use crate::geometry::{Dim, Point, Surface};
 use crate::image::Volume;
 use crate::Result;
@@ -43,18 +43,13 @@ fn crossing(a: f64, b: f64, level: f64) -> f64 {
 
 fn check_level(phi: &Volume, d: usize, level: f64) -> Result<()> {
     if (d == 2) != phi.is_2d() {
-        return Err(Error::BadInput(format!(
-            "contour: a {d}D contour needs a {d}D level set, got dims {:?}",
-            phi.dims
-        )));
+        return Err(LevelSetError::ContourDimension { d, dims: phi.dims }.into());
     }
     if !level.is_finite() {
-        return Err(Error::BadInput("contour: the level is not finite".into()));
+        return Err(LevelSetError::LevelNotFinite.into());
     }
     if !phi.data.iter().any(|&v| (v as f64) < level) {
-        return Err(Error::BadInput(format!(
-            "contour: the level set has no inside (no value below {level})"
-        )));
+        return Err(LevelSetError::NoInside { level }.into());
     }
     Ok(())
 }
@@ -63,8 +58,7 @@ fn check_level(phi: &Volume, d: usize, level: f64) -> Result<()> {
 /// coordinates, each loop ordered, outer boundaries counter-clockwise and holes clockwise.
 pub fn marching_squares(phi: &Volume, level: f64) -> Result<Surface<2>> {
     check_level(phi, 2, level)?;
-    let map = GridMap::<2>::of(phi)
-        .ok_or_else(|| Error::BadInput("contour: degenerate image axes".into()))?;
+    let map = GridMap::<2>::of(phi).ok_or(LevelSetError::DegenerateAxes { d: 2 })?;
     let (nx, ny) = (phi.dims[0] as isize, phi.dims[1] as isize);
     // Extended grid point (i, j) in -1..=n -> key.
     let ew = (nx + 2) as usize;
@@ -136,9 +130,7 @@ pub fn marching_squares(phi: &Volume, level: f64) -> Result<Surface<2>> {
         }
     }
     let raw = Surface::new(points, facets)?;
-    let loops = raw
-        .loops()
-        .ok_or_else(|| Error::Failed("marching squares produced an open contour".into()))?;
+    let loops = raw.loops().ok_or(LevelSetError::OpenContour)?;
     let loops: Vec<Vec<Point<2>>> = loops
         .iter()
         .map(|l| l.iter().map(|&i| raw.points[i as usize]).collect())
@@ -152,13 +144,8 @@ pub fn marching_squares(phi: &Volume, level: f64) -> Result<Surface<2>> {
 /// the surface is closed and has no ambiguous cases.
 pub fn marching_tetrahedra(phi: &Volume, level: f64) -> Result<Surface<3>> {
     check_level(phi, 3, level)?;
-    let map = GridMap::<3>::of(phi)
-        .ok_or_else(|| Error::BadInput("contour: degenerate volume axes".into()))?;
+    let map = GridMap::<3>::of(phi).ok_or(LevelSetError::DegenerateAxes { d: 3 })?;
     let [nx, ny, nz] = phi.dims.map(|n| n as isize);
-    let (ew, eh) = ((nx + 2) as usize, (ny + 2) as usize);
-    let gkey = |c: [isize; 3]| -> usize {
-        ((c[2] + 1) as usize * eh + (c[1] + 1) as usize) * ew + (c[0] + 1) as usize
-    };
     const PERMS: [[usize; 3]; 6] = [
         [0, 1, 2],
         [0, 2, 1],
@@ -167,15 +154,14 @@ pub fn marching_tetrahedra(phi: &Volume, level: f64) -> Result<Surface<3>> {
         [2, 0, 1],
         [2, 1, 0],
     ];
-    let mut vert_of: HashMap<usize, u32> = HashMap::new();
-    let mut points: Vec<Point<3>> = Vec::new();
-    let mut facets: Vec<u32> = Vec::new();
-    let corner = |base: [isize; 3], bits: usize| -> [isize; 3] {
-        [
-            base[0] + (bits & 1) as isize,
-            base[1] + ((bits >> 1) & 1) as isize,
-            base[2] + ((bits >> 2) & 1) as isize,
-        ]
+    let mut out = TetSurface {
+        map,
+        level,
+        ew: (nx + 2) as usize,
+        eh: (ny + 2) as usize,
+        vert_of: HashMap::new(),
+        points: Vec::new(),
+        facets: Vec::new(),
     };
     for k in -1..nz {
         for j in -1..ny {
@@ -190,73 +176,119 @@ pub fn marching_tetrahedra(phi: &Volume, level: f64) -> Result<Surface<3>> {
                     let b1 = 1usize << perm[0];
                     let b2 = b1 | (1 << perm[1]);
                     let tet = [0usize, b1, b2, 7];
-                    let tv = tet.map(|b| cv[b]);
-                    let inside: Vec<usize> = (0..4).filter(|&q| tv[q] < level).collect();
-                    let outside: Vec<usize> = (0..4).filter(|&q| tv[q] >= level).collect();
-                    if inside.is_empty() || outside.is_empty() {
-                        continue;
-                    }
-                    let mut vid = |p: usize, q: usize| -> u32 {
-                        // Tet vertices are nested bit sets: the edge runs from the smaller set.
-                        let (lo, hi) = if tet[p] & tet[q] == tet[p] {
-                            (p, q)
-                        } else {
-                            (q, p)
-                        };
-                        let off = tet[hi] & !tet[lo];
-                        let key = gkey(corner(base, tet[lo])) * 8 + off;
-                        *vert_of.entry(key).or_insert_with(|| {
-                            let t = crossing(tv[lo], tv[hi], level);
-                            let a = corner(base, tet[lo]).map(|x| x as f64);
-                            let b = corner(base, tet[hi]).map(|x| x as f64);
-                            let a = Point::<3>::from(a);
-                            let b = Point::<3>::from(b);
-                            points.push(map.world(&(a + (b - a) * t)));
-                            (points.len() - 1) as u32
-                        })
-                    };
-                    let tris: Vec<[u32; 3]> = match (inside.len(), outside.len()) {
-                        (1, 3) => {
-                            let a = inside[0];
-                            vec![[vid(a, outside[0]), vid(a, outside[1]), vid(a, outside[2])]]
-                        }
-                        (3, 1) => {
-                            let a = outside[0];
-                            vec![[vid(inside[0], a), vid(inside[1], a), vid(inside[2], a)]]
-                        }
-                        _ => {
-                            let (a, b) = (inside[0], inside[1]);
-                            let (c, d) = (outside[0], outside[1]);
-                            let (ac, ad, bd, bc) = (vid(a, c), vid(a, d), vid(b, d), vid(b, c));
-                            vec![[ac, ad, bd], [ac, bd, bc]]
-                        }
-                    };
-                    // Orient each triangle so its normal points from the inside corners to the
-                    // outside ones (the crossings lie on the plane of the linear interpolant).
-                    let cen = |set: &[usize]| -> Point<3> {
-                        let mut s = Point::<3>::zeros();
-                        for &q in set {
-                            s += Point::<3>::from(corner(base, tet[q]).map(|x| x as f64));
-                        }
-                        map.world(&(s / set.len() as f64))
-                    };
-                    let dir = cen(&outside) - cen(&inside);
-                    for mut t in tris {
-                        let (p0, p1, p2) = (
-                            points[t[0] as usize],
-                            points[t[1] as usize],
-                            points[t[2] as usize],
-                        );
-                        if (p1 - p0).cross(&(p2 - p0)).dot(&dir) < 0.0 {
-                            t.swap(1, 2);
-                        }
-                        facets.extend(t);
-                    }
+                    out.add_tet(base, tet, tet.map(|b| cv[b]));
                 }
             }
         }
     }
-    Ok(Surface::new(points, facets)?)
+    Ok(Surface::new(out.points, out.facets)?)
+}
+
+/// Corner `bits` (bit `a` set: one step along axis `a`) of the voxel cube at `base`.
+fn corner(base: [isize; 3], bits: usize) -> [isize; 3] {
+    [
+        base[0] + (bits & 1) as isize,
+        base[1] + ((bits >> 1) & 1) as isize,
+        base[2] + ((bits >> 2) & 1) as isize,
+    ]
+}
+
+/// The surface of [`marching_tetrahedra`] as it is built: the crossings found so far (one per
+/// grid edge, shared by the tetrahedra around it) and the triangles.
+struct TetSurface {
+    map: GridMap<3>,
+    level: f64,
+    /// Width and height of the extended grid (`-1..=n` per axis).
+    ew: usize,
+    eh: usize,
+    vert_of: HashMap<usize, u32>,
+    points: Vec<Point<3>>,
+    facets: Vec<u32>,
+}
+
+impl TetSurface {
+    /// The key of an extended grid point.
+    fn gkey(&self, c: [isize; 3]) -> usize {
+        ((c[2] + 1) as usize * self.eh + (c[1] + 1) as usize) * self.ew + (c[0] + 1) as usize
+    }
+
+    /// The crossing on the edge from tetrahedron vertex `p` to `q` (values `tv`), added the
+    /// first time it is asked for.
+    fn vertex(
+        &mut self,
+        base: [isize; 3],
+        tet: [usize; 4],
+        tv: [f64; 4],
+        p: usize,
+        q: usize,
+    ) -> u32 {
+        // Tet vertices are nested bit sets: the edge runs from the smaller set.
+        let (lo, hi) = if tet[p] & tet[q] == tet[p] {
+            (p, q)
+        } else {
+            (q, p)
+        };
+        let off = tet[hi] & !tet[lo];
+        let key = self.gkey(corner(base, tet[lo])) * 8 + off;
+        let (map, level, points) = (&self.map, self.level, &mut self.points);
+        *self.vert_of.entry(key).or_insert_with(|| {
+            let t = crossing(tv[lo], tv[hi], level);
+            let a = corner(base, tet[lo]).map(|x| x as f64);
+            let b = corner(base, tet[hi]).map(|x| x as f64);
+            let a = Point::<3>::from(a);
+            let b = Point::<3>::from(b);
+            points.push(map.world(&(a + (b - a) * t)));
+            (points.len() - 1) as u32
+        })
+    }
+
+    /// The triangles of tetrahedron `tet` (corner bit sets of the cube at `base`, values `tv`).
+    fn add_tet(&mut self, base: [isize; 3], tet: [usize; 4], tv: [f64; 4]) {
+        let level = self.level;
+        let inside: Vec<usize> = (0..4).filter(|&q| tv[q] < level).collect();
+        let outside: Vec<usize> = (0..4).filter(|&q| tv[q] >= level).collect();
+        if inside.is_empty() || outside.is_empty() {
+            return;
+        }
+        let mut vid = |p: usize, q: usize| self.vertex(base, tet, tv, p, q);
+        let tris: Vec<[u32; 3]> = match (inside.len(), outside.len()) {
+            (1, 3) => {
+                let a = inside[0];
+                vec![[vid(a, outside[0]), vid(a, outside[1]), vid(a, outside[2])]]
+            }
+            (3, 1) => {
+                let a = outside[0];
+                vec![[vid(inside[0], a), vid(inside[1], a), vid(inside[2], a)]]
+            }
+            _ => {
+                let (a, b) = (inside[0], inside[1]);
+                let (c, d) = (outside[0], outside[1]);
+                let (ac, ad, bd, bc) = (vid(a, c), vid(a, d), vid(b, d), vid(b, c));
+                vec![[ac, ad, bd], [ac, bd, bc]]
+            }
+        };
+        // Orient each triangle so its normal points from the inside corners to the outside
+        // ones (the crossings lie on the plane of the linear interpolant).
+        let cen = |set: &[usize]| -> Point<3> {
+            let mut s = Point::<3>::zeros();
+            for &q in set {
+                s += Point::<3>::from(corner(base, tet[q]).map(|x| x as f64));
+            }
+            self.map.world(&(s / set.len() as f64))
+        };
+        let dir = cen(&outside) - cen(&inside);
+        for mut t in tris {
+            let (p0, p1, p2) = (
+                self.points[t[0] as usize],
+                self.points[t[1] as usize],
+                self.points[t[2] as usize],
+            );
+            if (p1 - p0).cross(&(p2 - p0)).dot(&dir) < 0.0 {
+                t.swap(1, 2);
+            }
+            self.facets.extend(t);
+        }
+    }
 }
 
 /// Contour extraction in dimension `D`: [`marching_squares`] for 2, [`marching_tetrahedra`] for
@@ -422,7 +454,7 @@ mod tests {
         let phi = Volume::filled([5, 5, 1], 1.0);
         assert!(matches!(
             marching_squares(&phi, 0.0),
-            Err(Error::BadInput(_))
+            Err(crate::Error::LevelSet(LevelSetError::NoInside { .. }))
         ));
         assert!(marching_tetrahedra(&phi, 0.0).is_err());
     }

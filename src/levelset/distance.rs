@@ -64,6 +64,20 @@ pub fn min_spacing(v: &Volume) -> f64 {
 /// viscosity solution of `|grad u| = 1` by fast sweeping (2^dim Gauss-Seidel sweeps, Godunov
 /// upwind, per-axis spacing). Returns `None` if the level set has no zero crossing.
 pub fn redistance(phi: &Volume) -> Option<Volume> {
+    let (mut u, frozen) = crossing_band(phi)?;
+    fast_sweep(&mut u, &frozen, phi.dims, phi.spacing);
+    let data = u
+        .iter()
+        .zip(&phi.data)
+        .map(|(&d, &s)| if s < 0.0 { -d as f32 } else { d as f32 })
+        .collect();
+    Some(phi.with_data(data))
+}
+
+/// The unsigned distances of the voxels next to a sign change of `phi` (to the plane through
+/// the linearly interpolated crossings along each axis), infinite elsewhere, and which voxels
+/// they are (frozen for the sweeps). `None` without a sign change.
+fn crossing_band(phi: &Volume) -> Option<(Vec<f64>, Vec<bool>)> {
     let [nx, ny, nz] = phi.dims;
     let n = phi.len();
     let p = &phi.data;
@@ -105,10 +119,14 @@ pub fn redistance(phi: &Volume) -> Option<Volume> {
             }
         }
     }
-    if !any {
-        return None;
-    }
-    let dims = phi.dims;
+    any.then_some((u, frozen))
+}
+
+/// Fast sweeping: `2^dim` Gauss-Seidel sweeps of the Godunov upwind update of `|grad u| = 1`
+/// over the voxels not `frozen`, with per-axis spacing `h`.
+fn fast_sweep(u: &mut [f64], frozen: &[bool], dims: [usize; 3], h: [f64; 3]) {
+    let [nx, ny, nz] = dims;
+    let strides = [1isize, nx as isize, (nx * ny) as isize];
     let n_dirs = if nz > 1 { 8 } else { 4 };
     for sweep in 0..n_dirs {
         let rev = [sweep & 1 != 0, sweep & 2 != 0, sweep & 4 != 0];
@@ -145,26 +163,7 @@ pub fn redistance(phi: &Volume) -> Option<Volume> {
                     if m == 0 {
                         continue;
                     }
-                    a[..m].sort_by(|x, y| x.0.total_cmp(&y.0));
-                    // Solve sum ((x - a_i)/h_i)^2 = 1 over the smallest values that stay below x.
-                    let mut x = a[0].0 + a[0].1;
-                    for q in 2..=m {
-                        if x <= a[q - 1].0 {
-                            break;
-                        }
-                        let (mut s1, mut s2, mut s0) = (0.0, 0.0, -1.0);
-                        for &(ai, hi) in &a[..q] {
-                            let w = 1.0 / (hi * hi);
-                            s2 += w;
-                            s1 += -2.0 * ai * w;
-                            s0 += ai * ai * w;
-                        }
-                        let disc = s1 * s1 - 4.0 * s2 * s0;
-                        if disc < 0.0 {
-                            break;
-                        }
-                        x = (-s1 + disc.sqrt()) / (2.0 * s2);
-                    }
+                    let x = godunov(&mut a[..m]);
                     if x < u[idx] {
                         u[idx] = x;
                     }
@@ -172,12 +171,32 @@ pub fn redistance(phi: &Volume) -> Option<Volume> {
             }
         }
     }
-    let data = u
-        .iter()
-        .zip(p)
-        .map(|(&d, &s)| if s < 0.0 { -d as f32 } else { d as f32 })
-        .collect();
-    Some(phi.with_data(data))
+}
+
+/// The upwind solution `x` of `sum ((x - a_i) / h_i)^2 = 1` over the smallest neighbour values
+/// `a_i` (with their spacings `h_i`) that stay below `x`; sorts `a`.
+fn godunov(a: &mut [(f64, f64)]) -> f64 {
+    let m = a.len();
+    a.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let mut x = a[0].0 + a[0].1;
+    for q in 2..=m {
+        if x <= a[q - 1].0 {
+            break;
+        }
+        let (mut s1, mut s2, mut s0) = (0.0, 0.0, -1.0);
+        for &(ai, hi) in &a[..q] {
+            let w = 1.0 / (hi * hi);
+            s2 += w;
+            s1 += -2.0 * ai * w;
+            s0 += ai * ai * w;
+        }
+        let disc = s1 * s1 - 4.0 * s2 * s0;
+        if disc < 0.0 {
+            break;
+        }
+        x = (-s1 + disc.sqrt()) / (2.0 * s2);
+    }
+    x
 }
 
 #[cfg(test)]

@@ -9,7 +9,7 @@
 //! fallen for `patience` iterations, and returns the level set of the best iteration.
 
 use super::distance::{min_spacing, redistance};
-use crate::error::Error;
+use super::LevelSetError;
 use crate::image::Volume;
 use crate::Result;
 
@@ -72,24 +72,19 @@ pub fn evolve_to_target(
     params: &EvolveParams,
 ) -> Result<EvolveResult> {
     if phi.dims != target.dims {
-        return Err(Error::BadInput(format!(
-            "evolution: the level set has size {:?} but the target {:?}",
-            phi.dims, target.dims
-        )));
+        return Err(LevelSetError::TargetSize {
+            phi: phi.dims,
+            target: target.dims,
+        }
+        .into());
     }
     if !target.data.iter().any(|&v| v < 0.0) {
-        return Err(Error::BadInput(
-            "evolution: the target segmentation is empty".into(),
-        ));
+        return Err(LevelSetError::EmptyTarget.into());
     }
     if !(params.speed > 0.0 && params.cfl > 0.0 && params.cfl <= 1.0) {
-        return Err(Error::BadInput(format!(
-            "evolution: need speed > 0 and 0 < cfl <= 1 (got {params:?})"
-        )));
+        return Err(LevelSetError::BadEvolveParams { params: *params }.into());
     }
-    let mut cur = redistance(phi).ok_or_else(|| {
-        Error::BadInput("evolution: the starting level set has no boundary".into())
-    })?;
+    let mut cur = redistance(phi).ok_or(LevelSetError::NoBoundary)?;
     let h = min_spacing(phi);
     let dt = params.cfl * h / params.speed;
     let force: Vec<f32> = target
@@ -115,10 +110,11 @@ pub fn evolve_to_target(
         it += 1;
         let n_in = cur.data.iter().filter(|&&v| v < 0.0).count();
         if n_in == 0 || n_in == cur.len() {
-            return Err(Error::BadInput(format!(
-                "evolution: the level set vanished at iteration {it} (no {} left)",
-                if n_in == 0 { "inside" } else { "outside" }
-            )));
+            return Err(LevelSetError::EvolutionVanished {
+                iteration: it,
+                inside: n_in == 0,
+            }
+            .into());
         }
         if params.reinit_every > 0 && it % params.reinit_every == 0 {
             // Invariant: n_in is neither 0 nor all voxels, so there is a sign change.
