@@ -23,18 +23,9 @@ use rayon::prelude::*;
 
 /// Which back end solves `A_I X_I = B`: the scenario's `[warp.solver] backend` and
 /// `warp --solver`.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    PartialEq,
-    Eq,
-    Default,
-    serde::Serialize,
-    serde::Deserialize,
-    clap::ValueEnum,
-)]
+#[derive(serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum Backend {
     /// Direct in 2D and for small 3D systems, iterative for large 3D ones (3D Cholesky fills
     /// in badly).

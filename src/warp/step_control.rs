@@ -17,18 +17,9 @@ use crate::Result;
 use rayon::prelude::*;
 
 /// Which stiffness matrix each step uses: the scenario's `[warp] mode` and `warp --mode`.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    PartialEq,
-    Eq,
-    Default,
-    serde::Serialize,
-    serde::Deserialize,
-    clap::ValueEnum,
-)]
+#[derive(serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum Mode {
     /// Re-assemble `A` on the current mesh at every step (small-step FEMWARP, the paper's
     /// reference 73).
@@ -41,18 +32,9 @@ pub enum Mode {
 }
 
 /// How the warp from one time to the next is scheduled: the scenario's `[warp] schedule`.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    PartialEq,
-    Eq,
-    Default,
-    serde::Serialize,
-    serde::Deserialize,
-    clap::ValueEnum,
-)]
+#[derive(serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum Schedule {
     /// One FEMWARP step per time (Simulation 1); an inverted cell is an error.
     OneStep,
