@@ -9,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use ventrack::geometry::{Dim, Dimension, Mesh, Point};
 use ventrack::quality::{
     cell_qualities, feasible_newton, objective, pattern_search, untangle, Improver, Method,
-    NewtonOptions, PatternSearchOptions, Termination, UntangleOptions,
+    NewtonOptions, PatternSearchOptions, QualityError, Termination, UntangleOptions,
 };
 use ventrack::Error;
 
@@ -223,7 +223,8 @@ fn bad_inputs_are_reported() {
     let before = m.clone();
     let e = feasible_newton(&mut m, &NewtonOptions::default()).unwrap_err();
     assert!(
-        matches!(e, Error::BadInput(_)) && e.to_string().contains("untangle"),
+        matches!(e, Error::Quality(QualityError::InvertedCells { .. }))
+            && e.to_string().contains("untangle"),
         "{e}"
     );
     assert_eq!(e.exit_code(), 2);
@@ -234,7 +235,7 @@ fn bad_inputs_are_reported() {
     n.points[6].x = f64::NAN;
     assert!(matches!(
         feasible_newton(&mut n, &NewtonOptions::default()),
-        Err(Error::BadInput(_))
+        Err(Error::Quality(QualityError::NonFinitePoint { .. }))
     ));
     assert!(untangle(&mut n, &UntangleOptions::default()).is_err());
     // Every vertex prescribed: nothing to do.

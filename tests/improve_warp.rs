@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use std::path::PathBuf;
 use ventrack::geometry::{Mesh, Point};
 use ventrack::io::{read_mesh, AnyMesh, ReadOptions};
-use ventrack::quality::{step_hook, Improver, Method};
+use ventrack::quality::{step_hook, Improver, Method, QualityStats};
 use ventrack::warp::{count_inverted, warp, Partition, StepInfo, WarpOptions};
 
 /// A reference mesh shipped in `data/meshes`.
@@ -84,19 +84,19 @@ fn rotate_with(
         },
     )
     .unwrap();
-    let last = rec.last().unwrap();
+    let after = QualityStats::of(&m);
     eprintln!(
         "{deg} degrees: {} steps, halvings {:?}, final avg {:.3} worst {:.3} (avg {:e}, worst \
          {:e})",
         rec.len(),
-        rec.iter().map(|r| r.info.halvings).collect::<Vec<_>>(),
-        last.after.avg,
-        last.after.max,
-        last.after.avg,
-        last.after.max
+        rec.iter().map(|r| r.halvings).collect::<Vec<_>>(),
+        after.avg,
+        after.max,
+        after.avg,
+        after.max
     );
-    assert_eq!(last.after.inverted, 0);
-    Some((rec.len(), last.after.avg, last.after.max))
+    assert_eq!(after.inverted, 0);
+    Some((rec.len(), after.avg, after.max))
 }
 
 #[test]

@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use ventrack::geometry::{Mesh, Point};
 use ventrack::io::{read_mesh, AnyMesh, ReadOptions};
+use ventrack::quality::QualityStats;
 use ventrack::warp::{
     count_inverted, no_improvement, prescribed_positions, warp, Backend, Partition, SolverOptions,
     WarpOptions,
@@ -98,20 +99,21 @@ fn annulus_hole_rotated_60_degrees_stays_valid() {
             },
         )
         .unwrap();
+        let after = QualityStats::of(&mesh);
         eprintln!(
             "{backend:?}: {} steps, halvings {:?}, final IMR avg {:.4e} max {:.4e}",
             rec.len(),
-            rec.iter().map(|r| r.info.halvings).collect::<Vec<_>>(),
-            rec.last().unwrap().after.avg,
-            rec.last().unwrap().after.max
+            rec.iter().map(|r| r.halvings).collect::<Vec<_>>(),
+            after.avg,
+            after.max
         );
         assert_eq!(written, rec.len());
         // The full rotation inverts cells, so the step control had to act; the target is
         // reached exactly.
-        assert!(rec.len() > 1 && rec[0].info.inverted_full_step > 0);
+        assert!(rec.len() > 1 && rec[0].inverted_full_step > 0);
         assert_eq!(prescribed_positions(&mesh, &part), t);
-        assert_eq!(rec.last().unwrap().after.inverted, 0);
-        let halvings: Vec<u32> = rec.iter().map(|r| r.info.halvings).collect();
+        assert_eq!(after.inverted, 0);
+        let halvings: Vec<u32> = rec.iter().map(|r| r.halvings).collect();
         results.push((halvings, raws));
     }
     // Direct and iterative back ends agree over the whole warp: the same schedule, and at
@@ -147,7 +149,7 @@ fn annulus_hole_rotated_60_degrees_stays_valid() {
         )
         .unwrap();
         assert_eq!(rec.len(), 1, "step {}", k + 1);
-        assert_eq!(rec[0].info.halvings, 0, "step {}", k + 1);
+        assert_eq!(rec[0].halvings, 0, "step {}", k + 1);
         let e = max_rel_diff(&mesh.points, &want.points);
         eprintln!(
             "step {}: from the same mesh, back ends differ by {e:.3e} relative",

@@ -103,7 +103,7 @@ where
                 &opts,
                 &mut no_improvement,
                 &mut |r, raw, _| {
-                    let want = &images[r.info.target - 1];
+                    let want = &images[r.target - 1];
                     let e = raw
                         .points
                         .iter()
@@ -111,7 +111,7 @@ where
                         .map(|(a, b)| (a - b).norm())
                         .fold(0.0, f64::max)
                         / size(want);
-                    errors.push((r.info.halvings, e));
+                    errors.push((r.halvings, e));
                     Ok(())
                 },
             )

@@ -3,11 +3,10 @@
 
 use super::args::{create_out_dir, write_text};
 use crate::geometry::{Dim, Dimension, Mesh, Point};
-use crate::io::{self, AnyMesh, Fields, ReadOptions};
-use crate::quality::{cell_qualities, Improver, Method};
+use crate::io::{self, step_table_csv, step_table_markdown, AnyMesh, Fields, ReadOptions};
+use crate::quality::{cell_qualities, Improver, Method, StepRecord};
 use crate::warp::{
-    check_inputs, prescribed_positions, step_table_csv, step_table_markdown, warp, Backend, Mode,
-    Partition, SolverOptions, StepRecord, WarpOptions,
+    check_inputs, prescribed_positions, warp, Backend, Mode, Partition, SolverOptions, WarpOptions,
 };
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
@@ -127,8 +126,9 @@ where
         &targets,
         &warp_options(args),
         &mut hook,
-        &mut |rec, raw, improved| {
-            series.add(rec, raw, improved)?;
+        &mut |info, raw, improved| {
+            let rec = StepRecord::of(info, raw, improved);
+            series.add(&rec, raw, improved)?;
             if !quiet {
                 eprintln!(
                     "step {:4}: target {} at {:.6} (fraction {:.3e}, {} halvings, {} CG \
@@ -158,8 +158,9 @@ where
             Ok(())
         }
         Err(e) => Err(match e {
-            Error::Failed(msg) => Error::Failed(format!(
-                "{msg}; the valid steps are in {}",
+            Error::Io { .. } => e,
+            e if e.exit_code() == 1 => Error::Failed(format!(
+                "{e}; the valid steps are in {}",
                 out.join("series.pvd").display()
             )),
             other => other,

@@ -14,7 +14,7 @@ mod register;
 mod segment;
 mod volume;
 
-pub use distance::{distance_transform_edt, signed_distance};
+pub use distance::{distance_transform_edt, signed_distance_values};
 pub use filter::{mean_filter, median_filter};
 pub use phantom::{phantom, Noise, PhantomParams, PhantomScan};
 pub use register::{

@@ -18,8 +18,8 @@ use crate::geometry::{Dim, Dimension, Mesh, Point, Surface};
 use crate::image;
 use crate::io::record::{Record, StepRow, TimeRow};
 use crate::levelset::{self, Contour};
-use crate::quality::{ImproveReport, QualityStats};
-use crate::warp::{self, Partition, StepInfo, StepRecord, WarpOptions};
+use crate::quality::{ImproveReport, QualityStats, StepRecord};
+use crate::warp::{self, Partition, StepInfo, WarpOptions};
 use crate::{Error, Result};
 
 /// What a tracking run made: the mesh and the tracked boundary at every scan time, and the
@@ -262,7 +262,7 @@ where
         now: &mut Current<D>,
         goal_surface: &Surface<D>,
         sink: &mut dyn Sink<D>,
-    ) -> (Vec<StepRow>, Result<Vec<StepRecord>>) {
+    ) -> (Vec<StepRow>, Result<Vec<StepInfo>>) {
         let goal: Vec<Point<D>> = now
             .part
             .prescribed
@@ -287,7 +287,8 @@ where
         let mut rows: Vec<StepRow> = Vec::new();
         let first = now.steps;
         let initial_points = &now.initial_points;
-        let mut observer = |r: &StepRecord, raw: &Mesh<D>, better: &Mesh<D>| -> Result<()> {
+        let mut observer = |info: &StepInfo, raw: &Mesh<D>, better: &Mesh<D>| -> Result<()> {
+            let r = &StepRecord::of(info, raw, better);
             let row = step_row(
                 first + rows.len() + 1,
                 t,

@@ -5,23 +5,15 @@
 use super::newton::{feasible_newton, NewtonOptions, NewtonReport};
 use super::pattern_search::{pattern_search, PatternSearchOptions, PatternSearchReport};
 use super::untangle::{untangle, UntangleOptions, UntangleReport};
+use super::QualityError;
 use crate::geometry::{Dim, Dimension, Mesh};
 use crate::{Error, Result};
 
 /// Which improvement to run: the scenario's `[improve] method`, `improve --method` and
 /// `warp --improve`.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    PartialEq,
-    Eq,
-    Default,
-    serde::Serialize,
-    serde::Deserialize,
-    clap::ValueEnum,
-)]
+#[derive(serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum Method {
     /// No improvement.
     None,
@@ -43,9 +35,10 @@ impl std::str::FromStr for Method {
     type Err = Error;
     fn from_str(s: &str) -> Result<Self> {
         <Method as clap::ValueEnum>::from_str(s, false).map_err(|_| {
-            Error::BadInput(format!(
-                "unknown improvement method '{s}' (expected none, newton, ps, untangle or all)"
-            ))
+            QualityError::UnknownMethod {
+                name: s.to_string(),
+            }
+            .into()
         })
     }
 }
