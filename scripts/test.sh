@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The project's test command: lints, the Rust test suite in release mode, then the cross-checks
 # against the Python peers (VTK, meshio, scikit-image, Triangle, TetGen). It installs what the
-# cross-checks need into a local virtual environment (.venv) by itself.
+# cross-checks need into a local virtual environment (.venv) by itself. Then the Python bindings
+# (python/): a wheel built by maturin from the same release artifacts, installed into .venv, and
+# their pytest suite.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -29,4 +31,20 @@ for script in scripts/crosscheck_*.py; do
     status=1
   fi
 done
+echo "== Python bindings"
+cargo fmt --check -p ventrack-python
+cargo clippy --release -p ventrack-python -- -D warnings
+wheels="$(mktemp -d)"
+start=$(date +%s)
+.venv/bin/maturin build --release --quiet --manifest-path python/Cargo.toml \
+  --interpreter .venv/bin/python --out "$wheels"
+.venv/bin/python -m pip install --quiet --disable-pip-version-check --force-reinstall --no-deps \
+  "$wheels"/ventrack-*.whl
+echo "wheel built and installed in $(($(date +%s) - start)) s"
+rm -rf "$wheels"
+# pytest exits 5 when it collects no test: the bindings' tests must exist, so that fails too.
+if ! .venv/bin/python -m pytest -q python/tests; then
+  echo "FAILED: pytest python/tests"
+  status=1
+fi
 exit $status
