@@ -93,6 +93,21 @@ pub(crate) fn volume(
     Ok(v)
 }
 
+/// [`volume`] with the direction cosines (row-major; columns are the voxel axes in world
+/// coordinates), as a NIfTI affine or a screen image (y down) carries them.
+pub(crate) fn oriented_volume(
+    data: &Bound<'_, PyAny>,
+    dims: [usize; 3],
+    spacing: [f64; 3],
+    origin: [f64; 3],
+    direction: [f64; 9],
+    name: &str,
+) -> PyResult<Volume> {
+    let mut v = volume(data, dims, spacing, origin, name)?;
+    v.direction = ventrack::geometry::Jacobian::<3>::from_row_slice(&direction);
+    Ok(v)
+}
+
 /// An owned vector lent to Python through the buffer protocol (`numpy.asarray(buffer)` makes a
 /// writable array on it without copying; the array keeps the buffer alive).
 #[pyclass(module = "ventrack._ventrack")]

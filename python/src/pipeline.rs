@@ -42,9 +42,10 @@ fn scan<const D: usize>(d: &Bound<'_, PyDict>, k: usize) -> PyResult<Scan<D>> {
     let dims: [usize; 3] = item(d, k, "dims")?;
     let spacing: [f64; 3] = item(d, k, "spacing")?;
     let origin: [f64; 3] = item(d, k, "origin")?;
+    let direction: [f64; 9] = item(d, k, "direction")?;
     let data: Bound<'_, PyAny> = item(d, k, "image")?;
     let name = format!("scans[{k}]");
-    let image = convert::volume(&data, dims, spacing, origin, &format!("{name}['image']"))?;
+    let image = convert::oriented_volume(&data, dims, spacing, origin, direction, &format!("{name}['image']"))?;
     let mut s = Scan::<D>::new(
         opt::<String>(d, k, "name")?.unwrap_or(name.clone()),
         item(d, k, "time")?,
@@ -67,7 +68,7 @@ fn scan<const D: usize>(d: &Bound<'_, PyDict>, k: usize) -> PyResult<Scan<D>> {
     };
     s.brain_threshold = opt(d, k, "brain_threshold")?;
     if let Some(t) = opt::<Bound<'_, PyAny>>(d, k, "truth")? {
-        let truth = convert::volume(&t, dims, spacing, origin, &format!("{name}['truth']"))?;
+        let truth = convert::oriented_volume(&t, dims, spacing, origin, direction, &format!("{name}['truth']"))?;
         s = s.with_truth(truth).map_err(crate::py_err)?;
     }
     Ok(s)

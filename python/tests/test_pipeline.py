@@ -18,9 +18,14 @@ def png(name):
     return np.asarray(Image.open(DATA / "phantom2d" / name), dtype=np.float32).T
 
 
+def screen(image):
+    """A PNG's rows run down the screen: ventrack's reader puts y up (origin at the bottom row)."""
+    return dict(origin=(0.0, image.shape[1] - 1.0), direction=[[1.0, 0.0], [0.0, -1.0]])
+
+
 def scans():
     return [
-        dict(image=png(f"image_t{t}.png"), time=time, filter=3, threshold=120, keep=2,
+        dict(image=png(f"image_t{t}.png"), time=time, **screen(png(f"image_t{t}.png")), filter=3, threshold=120, keep=2,
              brain_threshold=30, truth=png(f"ventricles_t{t}.png"), name=f"image_t{t}.png")
         for t, time in ((1, 3.0), (2, 6.0))
     ]

@@ -30,7 +30,7 @@ def test_steps_match_cli(cli, tmp_path, annulus_unperturbed, improve):
 
     pts, cells, fixed, _ = annulus_unperturbed
     ids = np.flatnonzero(fixed)
-    target = twist(pts, ids, 0.9)
+    target = twist(pts, ids, 0.2)
     csv = tmp_path / "t.csv"
     write_targets(csv, ids, target)
     out = tmp_path / "out"

@@ -380,7 +380,7 @@ def chan_vese(
 # ---------------------------------------------------------------------------------------------
 # The pipeline
 
-_SCAN_KEYS = ("image", "time", "spacing", "origin", "threshold", "above", "seeds", "keep",
+_SCAN_KEYS = ("image", "time", "spacing", "origin", "direction", "threshold", "above", "seeds", "keep",
               "brain_threshold", "filter", "truth", "name")
 
 
@@ -397,7 +397,8 @@ def _scan(k: int, s: Any) -> Dict[str, Any]:
     out = dict(s)
     out.update(image=data, dims=dims, time=_number(s["time"], f"scans[{k}]['time']"),
                spacing=_spacing(s.get("spacing"), ndim),
-               origin=_triple(s.get("origin"), "origin", ndim, 0.0))
+               origin=_triple(s.get("origin"), "origin", ndim, 0.0),
+               direction=_direction(s.get("direction"), f"scans[{k}]['direction']"))
     if s.get("truth") is not None:
         t, tdims = _volume(s["truth"], f"scans[{k}]['truth']")
         if tdims != dims:
@@ -408,10 +409,22 @@ def _scan(k: int, s: Any) -> Dict[str, Any]:
     return out
 
 
+def _direction(d: Any, name: str) -> List[float]:
+    if d is None:
+        return [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    a = np.asarray(d, dtype=np.float64)
+    if a.shape not in ((2, 2), (3, 3)) or not np.isfinite(a).all():
+        raise ValueError(f"{name} must be a finite 2x2 or 3x3 matrix, got shape {a.shape}")
+    m = np.eye(3)
+    m[: a.shape[0], : a.shape[1]] = a
+    return [float(x) for x in m.ravel()]
+
+
 def track(scans: Sequence[Any], config: Optional[Dict[str, Any]] = None) -> Dict[str, Any]:
     """The whole pipeline in memory (``ventrack::pipeline::track``): ``scans`` are dicts (or
     objects) with ``image`` (2D or 3D array), ``time`` and optionally ``spacing``, ``origin``,
-    ``threshold``, ``above``, ``seeds``, ``keep``, ``brain_threshold``, ``filter``, ``truth``,
+    ``direction`` (the voxel axes' directions as matrix columns, as a NIfTI affine's rotation;
+    identity by default), ``threshold``, ``above``, ``seeds``, ``keep``, ``brain_threshold``, ``filter``, ``truth``,
     ``name``; ``config`` a dict of the scenario's sections (boundary, mesh, warp, improve,
     registration). Returns ``meshes`` (a Mesh per time), ``boundaries`` ((points, facets) per
     time), ``steps`` ((time, points) per accepted step), ``record`` (times with volumes and
