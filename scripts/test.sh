@@ -33,7 +33,7 @@ for script in scripts/crosscheck_*.py; do
 done
 echo "== Python bindings"
 cargo fmt --check -p ventrack-python
-cargo clippy --release -p ventrack-python -- -D warnings
+cargo clippy --release -p ventrack-python --no-deps -- -D warnings
 wheels="$(mktemp -d)"
 start=$(date +%s)
 .venv/bin/maturin build --release --quiet --manifest-path python/Cargo.toml \

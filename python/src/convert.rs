@@ -30,19 +30,25 @@ pub(crate) fn read<T: Element + Copy>(
 }
 
 /// The rows of an `(n, D)` float64 array as points.
-pub(crate) fn points<const D: usize>(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<Point<D>>> {
+pub(crate) fn points<const D: usize>(
+    obj: &Bound<'_, PyAny>,
+    name: &str,
+) -> PyResult<Vec<Point<D>>> {
     let (v, shape) = read::<f64>(obj, name)?;
     if shape.len() != 2 || shape[1] != D {
         return Err(PyValueError::new_err(format!(
             "{name} must have shape (n, {D}), got {shape:?}"
         )));
     }
-    Ok(v.chunks_exact(D).map(Point::<D>::from_column_slice).collect())
+    Ok(v.chunks_exact(D)
+        .map(Point::<D>::from_column_slice)
+        .collect())
 }
 
 /// The dimension of an `(n, 2)` or `(n, 3)` points array.
 pub(crate) fn dim(points: &Bound<'_, PyAny>) -> PyResult<usize> {
-    let buf = PyBuffer::<f64>::get(points).map_err(|e| PyValueError::new_err(format!("points: {e}")))?;
+    let buf =
+        PyBuffer::<f64>::get(points).map_err(|e| PyValueError::new_err(format!("points: {e}")))?;
     match buf.shape() {
         [_, d @ (2 | 3)] => Ok(*d),
         s => Err(PyValueError::new_err(format!(
@@ -131,7 +137,13 @@ enum Owner {
 }
 
 impl Buffer {
-    fn new(owner: Owner, ptr: usize, itemsize: usize, format: &'static CStr, shape: &[usize]) -> Self {
+    fn new(
+        owner: Owner,
+        ptr: usize,
+        itemsize: usize,
+        format: &'static CStr,
+        shape: &[usize],
+    ) -> Self {
         let shape: Vec<isize> = shape.iter().map(|&n| n as isize).collect();
         let mut strides = vec![itemsize as isize; shape.len()];
         for k in (0..shape.len().saturating_sub(1)).rev() {
@@ -177,7 +189,10 @@ pub(crate) fn bools(py: Python<'_>, mut v: Vec<bool>, shape: &[usize]) -> PyResu
 }
 
 /// Points as an `(n, D)` float64 buffer.
-pub(crate) fn points_buffer<const D: usize>(py: Python<'_>, pts: &[Point<D>]) -> PyResult<Py<Buffer>> {
+pub(crate) fn points_buffer<const D: usize>(
+    py: Python<'_>,
+    pts: &[Point<D>],
+) -> PyResult<Py<Buffer>> {
     let flat: Vec<f64> = pts.iter().flat_map(|p| p.iter().copied()).collect();
     f64s(py, flat, &[pts.len(), D])
 }

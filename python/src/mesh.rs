@@ -67,7 +67,11 @@ fn triangulate_options(
     })
 }
 
-fn run_triangulate(py: Python<'_>, surface: Surface<2>, opts: &TriangulateOptions) -> PyResult<MeshOut> {
+fn run_triangulate(
+    py: Python<'_>,
+    surface: Surface<2>,
+    opts: &TriangulateOptions,
+) -> PyResult<MeshOut> {
     let r = crate::detached(py, || meshing::triangulate(&surface, opts)).map_err(crate::py_err)?;
     let report = serde_json::json!({
         "dimension": 2,
@@ -193,7 +197,13 @@ fn chan_vese(
     let image = convert::volume(&data, dims, [1.0; 3], [0.0; 3], "image")?;
     let init = match init {
         None => InitLevelSet::Checkerboard,
-        Some(a) => InitLevelSet::LevelSet(convert::volume(&a, dims, [1.0; 3], [0.0; 3], "init_level_set")?),
+        Some(a) => InitLevelSet::LevelSet(convert::volume(
+            &a,
+            dims,
+            [1.0; 3],
+            [0.0; 3],
+            "init_level_set",
+        )?),
     };
     let params = ChanVeseParams {
         mu,
@@ -204,7 +214,8 @@ fn chan_vese(
         dt,
         ..ChanVeseParams::default()
     };
-    let r = crate::detached(py, || levelset::chan_vese(&image, &params, &init)).map_err(crate::py_err)?;
+    let r = crate::detached(py, || levelset::chan_vese(&image, &params, &init))
+        .map_err(crate::py_err)?;
     let n = r.phi.len();
     let report = serde_json::json!({
         "iterations": r.iterations,

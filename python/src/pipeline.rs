@@ -10,7 +10,9 @@ use ventrack::geometry::{Dim, Dimension, Mesh, Surface};
 use ventrack::image::{Connectivity, SegmentParams, Side};
 use ventrack::io::record::Record;
 use ventrack::levelset::Contour;
-use ventrack::pipeline::{self, MemorySink, Mesher, RunOptions, Scan, Scenario, Sink, Step, TrackConfig};
+use ventrack::pipeline::{
+    self, MemorySink, Mesher, RunOptions, Scan, Scenario, Sink, Step, TrackConfig,
+};
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(track, m)?)?;
@@ -19,20 +21,29 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 }
 
 /// A required item of a scan dict.
-fn item<'py, T: FromPyObjectOwned<'py>>(d: &Bound<'py, PyDict>, k: usize, key: &str) -> PyResult<T> {
+fn item<'py, T: FromPyObjectOwned<'py>>(
+    d: &Bound<'py, PyDict>,
+    k: usize,
+    key: &str,
+) -> PyResult<T> {
     d.get_item(key)?
         .ok_or_else(|| PyValueError::new_err(format!("scans[{k}]: missing '{key}'")))?
         .extract::<T>()
-        .map_err(|e| PyValueError::new_err(format!("scans[{k}]['{key}']: {}", Into::<PyErr>::into(e))))
+        .map_err(|e| {
+            PyValueError::new_err(format!("scans[{k}]['{key}']: {}", Into::<PyErr>::into(e)))
+        })
 }
 
 /// An optional item (absent or None).
-fn opt<'py, T: FromPyObjectOwned<'py>>(d: &Bound<'py, PyDict>, k: usize, key: &str) -> PyResult<Option<T>> {
+fn opt<'py, T: FromPyObjectOwned<'py>>(
+    d: &Bound<'py, PyDict>,
+    k: usize,
+    key: &str,
+) -> PyResult<Option<T>> {
     match d.get_item(key)? {
-        Some(v) if !v.is_none() => v
-            .extract::<T>()
-            .map(Some)
-            .map_err(|e| PyValueError::new_err(format!("scans[{k}]['{key}']: {}", Into::<PyErr>::into(e)))),
+        Some(v) if !v.is_none() => v.extract::<T>().map(Some).map_err(|e| {
+            PyValueError::new_err(format!("scans[{k}]['{key}']: {}", Into::<PyErr>::into(e)))
+        }),
         _ => Ok(None),
     }
 }
@@ -45,7 +56,14 @@ fn scan<const D: usize>(d: &Bound<'_, PyDict>, k: usize) -> PyResult<Scan<D>> {
     let direction: [f64; 9] = item(d, k, "direction")?;
     let data: Bound<'_, PyAny> = item(d, k, "image")?;
     let name = format!("scans[{k}]");
-    let image = convert::oriented_volume(&data, dims, spacing, origin, direction, &format!("{name}['image']"))?;
+    let image = convert::oriented_volume(
+        &data,
+        dims,
+        spacing,
+        origin,
+        direction,
+        &format!("{name}['image']"),
+    )?;
     let mut s = Scan::<D>::new(
         opt::<String>(d, k, "name")?.unwrap_or(name.clone()),
         item(d, k, "time")?,
@@ -63,12 +81,22 @@ fn scan<const D: usize>(d: &Bound<'_, PyDict>, k: usize) -> PyResult<Scan<D>> {
             Side::Below
         },
         connectivity: Connectivity::Face,
-        seeds: seeds.iter().map(|v| [at(v, 0), at(v, 1), at(v, 2)]).collect(),
+        seeds: seeds
+            .iter()
+            .map(|v| [at(v, 0), at(v, 1), at(v, 2)])
+            .collect(),
         keep: opt(d, k, "keep")?.unwrap_or(1),
     };
     s.brain_threshold = opt(d, k, "brain_threshold")?;
     if let Some(t) = opt::<Bound<'_, PyAny>>(d, k, "truth")? {
-        let truth = convert::oriented_volume(&t, dims, spacing, origin, direction, &format!("{name}['truth']"))?;
+        let truth = convert::oriented_volume(
+            &t,
+            dims,
+            spacing,
+            origin,
+            direction,
+            &format!("{name}['truth']"),
+        )?;
         s = s.with_truth(truth).map_err(crate::py_err)?;
     }
     Ok(s)
@@ -97,10 +125,16 @@ impl<const D: usize> Sink<D> for Keep<'_, D> {
 /// origin, time, and the optional segmentation settings). Returns a dict of buffers and JSON.
 #[pyfunction]
 #[pyo3(signature = (scans, config))]
-fn track<'py>(py: Python<'py>, scans: Vec<Bound<'py, PyDict>>, config: Option<&str>) -> PyResult<Bound<'py, PyDict>> {
+fn track<'py>(
+    py: Python<'py>,
+    scans: Vec<Bound<'py, PyDict>>,
+    config: Option<&str>,
+) -> PyResult<Bound<'py, PyDict>> {
     let config: TrackConfig = match config {
         None => TrackConfig::default(),
-        Some(c) => serde_json::from_str(c).map_err(|e| PyValueError::new_err(format!("config: {e}")))?,
+        Some(c) => {
+            serde_json::from_str(c).map_err(|e| PyValueError::new_err(format!("config: {e}")))?
+        }
     };
     let Some(first) = scans.first() else {
         return Err(PyValueError::new_err("scans: no scan given"));
@@ -155,7 +189,10 @@ where
     Ok(out)
 }
 
-fn mesh_tuple<const D: usize>(py: Python<'_>, m: &Mesh<D>) -> PyResult<(Py<Buffer>, Py<Buffer>, Py<Buffer>, Py<Buffer>)>
+/// A mesh's points, cells, regions and boundary ids.
+type MeshBuffers = (Py<Buffer>, Py<Buffer>, Py<Buffer>, Py<Buffer>);
+
+fn mesh_tuple<const D: usize>(py: Python<'_>, m: &Mesh<D>) -> PyResult<MeshBuffers>
 where
     Dim<D>: Dimension<D>,
 {
@@ -169,7 +206,10 @@ where
     ))
 }
 
-fn surface_tuple<const D: usize>(py: Python<'_>, s: &Surface<D>) -> PyResult<(Py<Buffer>, Py<Buffer>)>
+fn surface_tuple<const D: usize>(
+    py: Python<'_>,
+    s: &Surface<D>,
+) -> PyResult<(Py<Buffer>, Py<Buffer>)>
 where
     Dim<D>: Dimension<D>,
 {
@@ -188,10 +228,8 @@ fn run(py: Python<'_>, scenario: PathBuf, out: Option<PathBuf>, force: bool) -> 
     if let Some(o) = out {
         s.output = o;
     }
-    let r = crate::detached(py, || {
-        pipeline::run(&s, &RunOptions { force, quiet: true })
-    })
-    .map_err(crate::py_err)?;
+    let r = crate::detached(py, || pipeline::run(&s, &RunOptions { force, quiet: true }))
+        .map_err(crate::py_err)?;
     Ok(serde_json::json!({
         "out": r.out,
         "dim": r.dim,

@@ -30,7 +30,7 @@ fn femwarp(
     max_halvings: u32,
     max_steps: usize,
     rtol: f64,
-) -> PyResult<Vec<(Py<Buffer>, Py<Buffer>, String)>> {
+) -> PyResult<Steps> {
     let method: Method = improve.parse().map_err(crate::py_err)?;
     let mode: Mode = serde_json::from_value(serde_json::json!(mode)).map_err(|_| {
         PyValueError::new_err(format!(
