@@ -32,8 +32,6 @@ for script in scripts/crosscheck_*.py; do
   fi
 done
 echo "== Python bindings"
-cargo fmt --check -p ventrack-python
-cargo clippy --release -p ventrack-python --no-deps -- -D warnings
 wheels="$(mktemp -d)"
 start=$(date +%s)
 .venv/bin/maturin build --release --quiet --manifest-path python/Cargo.toml \
@@ -42,6 +40,10 @@ start=$(date +%s)
   "$wheels"/ventrack-*.whl
 echo "wheel built and installed in $(($(date +%s) - start)) s"
 rm -rf "$wheels"
+# Linted after the wheel: maturin's environment differs from cargo's, and pyo3's build script
+# reruns whenever it changes, so this order compiles pyo3 for the wheel once.
+cargo fmt --check -p ventrack-python
+cargo clippy --release -p ventrack-python --no-deps -- -D warnings
 # pytest exits 5 when it collects no test: the bindings' tests must exist, so that fails too.
 if ! .venv/bin/python -m pytest -q python/tests; then
   echo "FAILED: pytest python/tests"
