@@ -11,6 +11,7 @@ mod warp;
 
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
 /// The library error as a Python exception with the same text.
@@ -34,38 +35,88 @@ pub(crate) fn detached<T: Send>(py: Python<'_>, f: impl FnOnce() -> T + Send) ->
     })
 }
 
-/// A pending Ctrl-C seen between two steps of a long call: the error that stops the library
-/// call, and the Python exception to raise instead of it.
+/// Ctrl-C for a long call: the call runs on a worker thread while the calling thread waits
+/// without the GIL and checks Python's signal handlers every 50 ms; a raised signal sets the
+/// flag that the call's step hooks read ([`Interrupt::check`]), so it stops at the next step.
 pub(crate) struct Interrupt {
-    pending: Mutex<Option<PyErr>>,
+    stop: AtomicBool,
 }
 
 impl Interrupt {
     pub(crate) fn new() -> Self {
         Interrupt {
-            pending: Mutex::new(None),
+            stop: AtomicBool::new(false),
         }
     }
 
-    /// Checks Python's signal handlers (taking the GIL for a moment).
+    /// Between two steps: an error that ends the library call when Ctrl-C was pressed.
     pub(crate) fn check(&self) -> ventrack::Result<()> {
-        match Python::attach(|py| py.check_signals()) {
-            Ok(()) => Ok(()),
-            Err(e) => {
-                if let Ok(mut p) = self.pending.lock() {
-                    *p = Some(e);
-                }
-                Err(ventrack::Error::Failed("interrupted".into()))
-            }
+        if self.stop.load(Ordering::Relaxed) {
+            Err(ventrack::Error::Failed("interrupted".into()))
+        } else {
+            Ok(())
         }
     }
 
-    /// The result of the call as Python sees it: the signal's exception wins.
-    pub(crate) fn finish<T>(self, r: ventrack::Result<T>) -> PyResult<T> {
-        if let Ok(Some(e)) = self.pending.into_inner() {
-            return Err(e);
+    /// Runs `f` as [`detached`] does, watching for signals; the signal's exception wins over
+    /// the call's result.
+    pub(crate) fn run<T: Send>(
+        &self,
+        py: Python<'_>,
+        f: impl FnOnce() -> ventrack::Result<T> + Send,
+    ) -> PyResult<T> {
+        let pool = POOL.lock().ok().and_then(|p| p.clone());
+        let done = AtomicBool::new(false);
+        let mut raised: Option<PyErr> = None;
+        let result = std::thread::scope(|s| {
+            let done = &done;
+            let worker = s.spawn(move || {
+                // Set when the call ends, a panic included, so the wait below always ends.
+                let _done = SetOnDrop(done);
+                match pool {
+                    Some(pool) => pool.install(f),
+                    None => f(),
+                }
+            });
+            loop {
+                let finished = py.detach(|| {
+                    for _ in 0..50 {
+                        if done.load(Ordering::Acquire) {
+                            return true;
+                        }
+                        std::thread::sleep(std::time::Duration::from_millis(1));
+                    }
+                    false
+                });
+                if finished {
+                    break;
+                }
+                if raised.is_none() {
+                    if let Err(e) = py.check_signals() {
+                        self.stop.store(true, Ordering::Relaxed);
+                        raised = Some(e);
+                    }
+                }
+            }
+            py.detach(|| worker.join())
+        });
+        let result = match result {
+            Ok(r) => r,
+            Err(panic) => std::panic::resume_unwind(panic),
+        };
+        match raised {
+            Some(e) => Err(e),
+            None => result.map_err(py_err),
         }
-        r.map_err(py_err)
+    }
+}
+
+/// Sets its flag when dropped.
+struct SetOnDrop<'a>(&'a AtomicBool);
+
+impl Drop for SetOnDrop<'_> {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Release);
     }
 }
 

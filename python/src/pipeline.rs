@@ -165,9 +165,8 @@ where
         memory: MemorySink::default(),
         interrupt: &interrupt,
     };
-    let result = crate::detached(py, || pipeline::track(&scans, config, &mut sink));
+    let tracking = interrupt.run(py, || pipeline::track(&scans, config, &mut sink))?;
     let memory = sink.memory;
-    let tracking = interrupt.finish(result)?;
     let out = PyDict::new(py);
     let meshes = PyList::empty(py);
     for m in &tracking.meshes {

@@ -114,7 +114,7 @@ where
         goals.push(goal);
     }
     let interrupt = crate::Interrupt::new();
-    let result = crate::detached(py, || {
+    let steps = interrupt.run(py, || {
         let mut hook = step_hook::<D, StepInfo>(Improver::new(method));
         let mut steps = Vec::new();
         let r = warp(
@@ -129,8 +129,7 @@ where
             },
         );
         r.map(|_| steps)
-    });
-    let steps = interrupt.finish(result)?;
+    })?;
     steps
         .into_iter()
         .map(|(p, raw, info)| {

@@ -86,3 +86,30 @@ def test_several_targets_and_order_of_boundary_ids(annulus_unperturbed):
         assert np.array_equal(p, q)
     np.testing.assert_allclose(steps[-1][0], pts * 1.1, atol=1e-9)
     assert steps[-1][1]["target"] == 2
+
+
+@pytest.mark.parametrize("threads", [0, 1])
+def test_ctrl_c_stops_femwarp(annulus_unperturbed, threads):
+    import _thread
+    import threading
+    import time
+
+    pts, cells, fixed, _ = annulus_unperturbed
+    ids = np.flatnonzero(fixed)
+    target = twist(pts, ids, 0.6)
+    ventrack.set_threads(threads)
+    try:
+        t0 = time.perf_counter()
+        steps = ventrack.femwarp(pts, cells, ids, target)
+        whole = time.perf_counter() - t0
+        timer = threading.Timer(whole / 4, _thread.interrupt_main)
+        timer.start()
+        t0 = time.perf_counter()
+        with pytest.raises(KeyboardInterrupt):
+            for _ in range(5):
+                ventrack.femwarp(pts, cells, ids, target)
+        timer.join()
+        # Stopped part way through the first call, not after it.
+        assert time.perf_counter() - t0 < 0.9 * whole + 0.5, (whole, len(steps))
+    finally:
+        ventrack.set_threads(0)
