@@ -5,8 +5,9 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use ventrack::geometry::{Dim, Dimension, Mesh, Point};
 use ventrack::io::boundary_from_fixed;
+use ventrack::quality::StepRecord;
 use ventrack::quality::{step_hook, Improver, Method};
-use ventrack::warp::{warp, Mode, Partition, SolverOptions, StepInfo, StepRecord, WarpOptions};
+use ventrack::warp::{warp, Mode, Partition, SolverOptions, StepInfo, WarpOptions};
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(femwarp, m)?)?;
@@ -123,8 +124,9 @@ where
             &goals,
             opts,
             &mut hook,
-            &mut |rec, raw, improved| {
-                steps.push((improved.points.clone(), raw.points.clone(), step_json(rec)));
+            &mut |info, raw, improved| {
+                let rec = StepRecord::of(info, raw, improved);
+                steps.push((improved.points.clone(), raw.points.clone(), step_json(&rec)));
                 interrupt.check()
             },
         );
