@@ -26,6 +26,3 @@ pub use segment::{
     Connectivity, SegmentParams, Side,
 };
 pub use volume::Volume;
-
-// Transition: the image file formats moved to `crate::io`. These old paths remain only for the
-// callers that still name them `image::...` in their code; drop them once those use `io::...`.
