@@ -6,37 +6,11 @@
 
 use std::collections::BTreeMap;
 use std::time::Instant;
-use ventrack::image::{phantom, PhantomParams, Volume};
+use ventrack::image::{phantom, synthetic_head, PhantomParams};
 use ventrack::pipeline::{track, Scan, Sink, Step, TrackConfig};
 
-/// A head of `n` voxels a side (depth 1 in 2D) with two ventricles, as in `tests/track.rs`.
-fn head(n: usize, depth: usize, spacing: f64) -> (Volume, Volume, Volume) {
-    let mut image = Volume::filled([n, n, depth], 0.0);
-    image.spacing = [spacing; 3];
-    let (mut vent, mut brain) = (image.clone(), image.clone());
-    let c = (n as f64 - 1.0) / 2.0;
-    let cz = (depth as f64 - 1.0) / 2.0;
-    for k in 0..depth {
-        for j in 0..n {
-            for i in 0..n {
-                let (x, y) = ((i as f64 - c) / c, (j as f64 - c) / c);
-                let z = if depth > 1 { (k as f64 - cz) / cz } else { 0.0 };
-                let lobe = |x0: f64| (x - x0).powi(2) / 0.02 + y * y / 0.08 + z * z / 0.05 < 1.0;
-                let v = lobe(-0.35) || lobe(0.35);
-                let idx = image.index(i, j, k);
-                if x * x / 0.8 + y * y / 0.6 + z * z / 0.6 < 1.0 {
-                    brain.data[idx] = 1.0;
-                    vent.data[idx] = f32::from(u8::from(v));
-                    image.data[idx] = if v { 20.0 } else { 100.0 };
-                }
-            }
-        }
-    }
-    (image, vent, brain)
-}
-
 fn scans<const D: usize>(n: usize, depth: usize, spacing: f64) -> Vec<Scan<D>> {
-    let (image, vent, brain) = head(n, depth, spacing);
+    let (image, vent, brain) = synthetic_head(n, depth, spacing);
     let p = PhantomParams {
         times: 3,
         enlarge: 1.5 * spacing,

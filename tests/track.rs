@@ -3,45 +3,15 @@
 //! [`Tracking`] and a [`MemorySink`].
 
 use ventrack::geometry::{Dim, Dimension, Mesh};
-use ventrack::image::{phantom, PhantomParams, Volume};
+use ventrack::image::{phantom, synthetic_head, PhantomParams};
 use ventrack::levelset::Contour;
 use ventrack::pipeline::{track, MemorySink, Mesher, Scan, TrackConfig, Tracking};
 use ventrack::quality::QualityStats;
 use ventrack::warp::Partition;
 
-/// A head of `n` voxels a side (depth 1 in 2D): brain tissue (100) in an ellipse/ellipsoid,
-/// two ventricles (20) left and right of the centre, background 0. Returns image, ventricle
-/// and brain masks.
-fn head(n: usize, depth: usize, spacing: f64) -> (Volume, Volume, Volume) {
-    let dims = [n, n, depth];
-    let mut image = Volume::filled(dims, 0.0);
-    image.spacing = [spacing; 3];
-    let (mut vent, mut brain) = (image.clone(), image.clone());
-    let c = (n as f64 - 1.0) / 2.0;
-    let cz = (depth as f64 - 1.0) / 2.0;
-    for k in 0..depth {
-        for j in 0..n {
-            for i in 0..n {
-                let (x, y) = ((i as f64 - c) / c, (j as f64 - c) / c);
-                let z = if depth > 1 { (k as f64 - cz) / cz } else { 0.0 };
-                let inside_brain = x * x / 0.8 + y * y / 0.6 + z * z / 0.6 < 1.0;
-                let lobe = |x0: f64| (x - x0).powi(2) / 0.02 + y * y / 0.08 + z * z / 0.05 < 1.0;
-                let v = lobe(-0.35) || lobe(0.35);
-                let idx = image.index(i, j, k);
-                if inside_brain {
-                    brain.data[idx] = 1.0;
-                    image.data[idx] = if v { 20.0 } else { 100.0 };
-                    vent.data[idx] = f32::from(u8::from(v));
-                }
-            }
-        }
-    }
-    (image, vent, brain)
-}
-
 /// The phantom series of `head` as scans with their truths.
 fn scans<const D: usize>(n: usize, depth: usize, spacing: f64) -> Vec<Scan<D>> {
-    let (image, vent, brain) = head(n, depth, spacing);
+    let (image, vent, brain) = synthetic_head(n, depth, spacing);
     let p = PhantomParams {
         times: 3,
         enlarge: 1.5 * spacing,
@@ -138,11 +108,11 @@ fn track_a_3d_phantom_in_memory() {
 
 #[test]
 fn a_scan_of_the_wrong_dimension_or_size_is_refused() {
-    let (image, _, _) = head(32, 1, 1.0);
+    let (image, _, _) = synthetic_head(32, 1, 1.0);
     let e = Scan::<3>::new("flat", 0.0, image.clone()).unwrap_err();
     assert_eq!(e.exit_code(), 2);
     assert!(e.to_string().contains("2D scan in a 3D run"), "{e}");
-    let (small, _, _) = head(24, 1, 1.0);
+    let (small, _, _) = synthetic_head(24, 1, 1.0);
     let scans = vec![
         Scan::<2>::new("a", 0.0, image).unwrap(),
         Scan::<2>::new("b", 1.0, small).unwrap(),

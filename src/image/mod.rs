@@ -16,7 +16,7 @@ mod volume;
 
 pub use distance::{distance_transform_edt, signed_distance_values};
 pub use filter::{mean_filter, median_filter};
-pub use phantom::{phantom, Noise, PhantomParams, PhantomScan};
+pub use phantom::{phantom, synthetic_head, Noise, PhantomParams, PhantomScan};
 pub use register::{
     downsample, register, resample, RegisterParams, Registration, Transform, TransformKind,
 };

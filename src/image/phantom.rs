@@ -602,6 +602,35 @@ fn gradient_normals(f: &[f64], dims: [usize; 3], h: [f64; 3]) -> Vec<[f64; 3]> {
     out
 }
 
+/// A synthetic head for tests, benchmarks and examples: `n` voxels a side (depth `depth`, 1 for
+/// a 2D image) of size `spacing`, brain tissue (100) in an ellipse or ellipsoid and two
+/// ventricles (20) left and right of the centre, background 0. Returns the image and the
+/// ventricle and brain masks (0/1), the inputs of [`phantom`].
+pub fn synthetic_head(n: usize, depth: usize, spacing: f64) -> (Volume, Volume, Volume) {
+    let mut image = Volume::filled([n, n, depth], 0.0);
+    image.spacing = [spacing; 3];
+    let (mut vent, mut brain) = (image.clone(), image.clone());
+    let c = (n as f64 - 1.0) / 2.0;
+    let cz = (depth as f64 - 1.0) / 2.0;
+    for k in 0..depth {
+        for j in 0..n {
+            for i in 0..n {
+                let (x, y) = ((i as f64 - c) / c, (j as f64 - c) / c);
+                let z = if depth > 1 { (k as f64 - cz) / cz } else { 0.0 };
+                let lobe = |x0: f64| (x - x0).powi(2) / 0.02 + y * y / 0.08 + z * z / 0.05 < 1.0;
+                let v = lobe(-0.35) || lobe(0.35);
+                let idx = image.index(i, j, k);
+                if x * x / 0.8 + y * y / 0.6 + z * z / 0.6 < 1.0 {
+                    brain.data[idx] = 1.0;
+                    vent.data[idx] = f32::from(u8::from(v));
+                    image.data[idx] = if v { 20.0 } else { 100.0 };
+                }
+            }
+        }
+    }
+    (image, vent, brain)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
