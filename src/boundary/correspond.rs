@@ -561,15 +561,7 @@ fn check_polylines<const D: usize>(
     from: &Surface<D>,
     carried: &Surface<D>,
 ) -> Result<(), BoundaryError> {
-    let plane = |s: &Surface<D>| Surface::<2> {
-        points: s
-            .points
-            .iter()
-            .map(|p| Point::<2>::new(p[0], p[1]))
-            .collect(),
-        facets: s.facets.clone(),
-    };
-    let (s2, f2) = (plane(carried), plane(from));
+    let (s2, f2) = (carried.project_xy(), from.project_xy());
     if !is_simple(&s2) {
         return Err(BoundaryError::PolylinesCross);
     }

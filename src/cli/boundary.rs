@@ -149,17 +149,6 @@ pub fn run(a: Args) -> Result<()> {
     }
 }
 
-fn to2<const D: usize>(s: &Surface<D>) -> Surface<2> {
-    Surface {
-        points: s
-            .points
-            .iter()
-            .map(|p| Point::<2>::new(p[0], p[1]))
-            .collect(),
-        facets: s.facets.clone(),
-    }
-}
-
 fn from2<const D: usize>(s: &Surface<2>) -> Surface<D> {
     Surface {
         points: s
@@ -227,7 +216,7 @@ where
     if <Dim<D>>::FACET_SHAPE != FacetShape::Segment {
         return Ok(s);
     }
-    let s2 = to2(&s);
+    let s2 = s.project_xy();
     let r = match a.method {
         Method::NormalFlow => boundary::resample(&s2, a.vertices)?,
         Method::Stride => boundary::stride(&s2, a.start, a.stride)?,

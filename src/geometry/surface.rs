@@ -18,6 +18,21 @@ pub struct Surface<const D: usize> {
     pub facets: Vec<u32>,
 }
 
+impl<const D: usize> Surface<D> {
+    /// The same facets on the points' first two coordinates (a 2D surface's own copy; a 3D
+    /// one's projection on the x-y plane).
+    pub fn project_xy(&self) -> Surface<2> {
+        Surface {
+            points: self
+                .points
+                .iter()
+                .map(|p| Point::<2>::new(p[0], p[1]))
+                .collect(),
+            facets: self.facets.clone(),
+        }
+    }
+}
+
 impl<const D: usize> Surface<D>
 where
     Dim<D>: Dimension<D>,
