@@ -69,6 +69,9 @@ pub enum Error {
     /// The pipeline: scenarios and the run.
     #[error(transparent)]
     Track(#[from] crate::pipeline::TrackError),
+    /// Cohorts: BIDS datasets and their subjects.
+    #[error(transparent)]
+    Bids(#[from] crate::bids::BidsError),
 }
 
 impl Error {
@@ -87,6 +90,7 @@ impl Error {
             Error::Quality(e) => e.exit_code(),
             Error::Format(e) => e.exit_code(),
             Error::Track(e) => e.exit_code(),
+            Error::Bids(e) => e.exit_code(),
         }
     }
 

@@ -3,6 +3,7 @@
 use clap::{Parser, Subcommand};
 
 mod args;
+mod bids;
 mod boundary;
 mod convert;
 mod demo;
@@ -34,6 +35,9 @@ pub enum Command {
     Demo(demo::Args),
     /// Run a scenario file (TOML): Algorithm 1 end to end over every time point.
     Run(run::Args),
+    /// A BIDS longitudinal dataset: track each subject (participant) or collect the cohort's
+    /// volume table (group), the BIDS-App convention.
+    Bids(bids::Args),
     /// Write a phantom series with known truth (images, true masks, true displacement).
     Phantom(phantom::Args),
     /// Register a later scan to the first (rigid or affine) and resample it.
@@ -92,6 +96,7 @@ fn dispatch(command: Command) -> crate::error::Result<()> {
     match command {
         Command::Demo(a) => demo::run(a),
         Command::Run(a) => run::run(a),
+        Command::Bids(a) => bids::run(a),
         Command::Phantom(a) => phantom::run(a),
         Command::Register(a) => register::run(a),
         Command::Filter(a) => filter::run(a),

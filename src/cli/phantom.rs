@@ -17,16 +17,22 @@ use crate::{Error, Result};
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// The image or volume the series starts from (any format `segment` reads).
-    pub input: PathBuf,
+    #[arg(required_unless_present = "bids")]
+    pub input: Option<PathBuf>,
     /// Its ventricle mask (values > 0 inside), e.g. written by `ventrack segment`.
-    #[arg(long)]
-    pub mask: PathBuf,
+    #[arg(long, required_unless_present = "bids")]
+    pub mask: Option<PathBuf>,
     /// Its brain mask; default: brain above Otsu's threshold, holes filled, largest component.
     #[arg(long)]
     pub brain: Option<PathBuf>,
     /// Output folder (created; must be empty or absent unless --force).
-    #[arg(long)]
-    pub out: PathBuf,
+    #[arg(long, required_unless_present = "bids")]
+    pub out: Option<PathBuf>,
+    /// Instead: write a synthetic BIDS dataset into this new folder (3 subjects x 3 sessions
+    /// from the shipped template crop, sessions.tsv with acq_time, true masks and volumes under
+    /// derivatives/truth/), for the cohort workflow; `--seed` and `--sigma` apply.
+    #[arg(long, value_name = "OUT", conflicts_with_all = ["input", "mask", "out", "brain"])]
+    pub bids: Option<PathBuf>,
     /// Write into a non-empty output folder.
     #[arg(long)]
     pub force: bool,
@@ -65,10 +71,27 @@ pub struct Args {
     pub quiet: bool,
 }
 
+/// The files of a series run (clap requires them unless `--bids`).
+struct Files {
+    input: PathBuf,
+    mask: PathBuf,
+    out: PathBuf,
+}
+
 /// Runs `ventrack phantom`.
 pub fn run(a: Args) -> Result<()> {
+    if let Some(out) = &a.bids {
+        return bids_dataset(out, &a);
+    }
+    let (Some(input), Some(mask), Some(out)) = (a.input.clone(), a.mask.clone(), a.out.clone())
+    else {
+        return Err(Error::BadInput(
+            "phantom needs INPUT, --mask and --out (or --bids OUT)".into(),
+        ));
+    };
+    let f = Files { input, mask, out };
     let noise = noise(&a)?;
-    let (img, vent, brain) = read_inputs(&a)?;
+    let (img, vent, brain) = read_inputs(&a, &f)?;
     let params = PhantomParams {
         times: a.times,
         enlarge: a.enlarge,
@@ -79,8 +102,8 @@ pub fn run(a: Args) -> Result<()> {
         noise,
         seed: a.seed,
     };
-    let scans = image::phantom(&img, &vent, &brain, &params).map_err(|e| e.in_file(&a.mask))?;
-    prepare_out(&a)?;
+    let scans = image::phantom(&img, &vent, &brain, &params).map_err(|e| e.in_file(&f.mask))?;
+    prepare_out(&a, &f.out)?;
     let ext = if img.is_2d() { "png" } else { "nii.gz" };
     let unit = if img.is_2d() { "mm2" } else { "mm3" };
     let mut csv = format!(
@@ -90,7 +113,7 @@ pub fn run(a: Args) -> Result<()> {
         "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\" byte_order=\"LittleEndian\">\n  <Collection>\n",
     );
     for (t, s) in scans.iter().enumerate() {
-        let vti = write_scan(&a.out, t, s, ext)?;
+        let vti = write_scan(&f.out, t, s, ext)?;
         let _ = writeln!(
             pvd,
             "    <DataSet timestep=\"{t}\" part=\"0\" file=\"{vti}\"/>"
@@ -106,10 +129,10 @@ pub fn run(a: Args) -> Result<()> {
         }
     }
     pvd.push_str("  </Collection>\n</VTKFile>\n");
-    write_text(&a.out.join("truth.csv"), &csv)?;
-    write_text(&a.out.join("truth.pvd"), &pvd)?;
+    write_text(&f.out.join("truth.csv"), &csv)?;
+    write_text(&f.out.join("truth.pvd"), &pvd)?;
     if !a.quiet {
-        println!("{} times written to {}", scans.len(), a.out.display());
+        println!("{} times written to {}", scans.len(), f.out.display());
     }
     Ok(())
 }
@@ -134,13 +157,13 @@ fn noise(a: &Args) -> Result<Noise> {
 
 /// The image, its ventricle mask and its brain mask (given, or from Otsu's threshold), the masks
 /// on the image's geometry.
-fn read_inputs(a: &Args) -> Result<(Volume, Volume, Volume)> {
+fn read_inputs(a: &Args, f: &Files) -> Result<(Volume, Volume, Volume)> {
     let opts = ReadOptions { spacing: a.spacing };
-    let img = io::read_volume(&a.input, &opts)?;
-    let vent = io::read_volume(&a.mask, &opts)?;
+    let img = io::read_volume(&f.input, &opts)?;
+    let vent = io::read_volume(&f.mask, &opts)?;
     if vent.dims != img.dims {
         return Err(Error::bad_file(
-            &a.mask,
+            &f.mask,
             format!(
                 "mask is {}x{}x{} but the image is {}x{}x{}",
                 vent.dims[0], vent.dims[1], vent.dims[2], img.dims[0], img.dims[1], img.dims[2]
@@ -158,28 +181,28 @@ fn read_inputs(a: &Args) -> Result<(Volume, Volume, Volume)> {
             img.with_data(b.data)
         }
         None => {
-            let t = image::otsu(&img).map_err(|e| e.in_file(&a.input))?;
-            image::brain_mask(&img, t, Side::Above, Some(2)).map_err(|e| e.in_file(&a.input))?
+            let t = image::otsu(&img).map_err(|e| e.in_file(&f.input))?;
+            image::brain_mask(&img, t, Side::Above, Some(2)).map_err(|e| e.in_file(&f.input))?
         }
     };
     Ok((img, vent, brain))
 }
 
 /// Creates the output folder; one holding files is refused unless `--force`.
-fn prepare_out(a: &Args) -> Result<()> {
-    if a.out.exists() {
-        let non_empty = std::fs::read_dir(&a.out)
-            .map_err(|e| Error::io(&a.out, e))?
+fn prepare_out(a: &Args, out: &Path) -> Result<()> {
+    if out.exists() {
+        let non_empty = std::fs::read_dir(out)
+            .map_err(|e| Error::io(out, e))?
             .next()
             .is_some();
         if non_empty && !a.force {
             return Err(Error::BadInput(format!(
                 "{}: output folder is not empty (use --force)",
-                a.out.display()
+                out.display()
             )));
         }
     }
-    create_out_dir(&a.out)
+    create_out_dir(out)
 }
 
 /// Writes scan `t`: the image and masks as `ext` files and `truth_t{t}.vti` with the
@@ -225,4 +248,24 @@ fn truth_row(t: usize, s: &PhantomScan) -> String {
     }
     row.push('\n');
     row
+}
+
+/// `--bids OUT`: the synthetic cohort from the shipped template crop.
+fn bids_dataset(out: &Path, a: &Args) -> Result<()> {
+    let crop = super::demo::data_dir(None)?.join("mni_ventricles_crop.nii.gz");
+    let d = crate::bids::PhantomDataset {
+        sigma: a.sigma,
+        seed: a.seed,
+        ..Default::default()
+    };
+    crate::bids::write_phantom_dataset(&crop, out, &d)?;
+    if !a.quiet {
+        println!(
+            "{} subjects x {} sessions written to {} (truth under derivatives/truth/)",
+            d.subjects,
+            d.sessions,
+            out.display()
+        );
+    }
+    Ok(())
 }

@@ -12,6 +12,22 @@ use crate::Error;
 /// What a reader or writer refuses.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FormatError {
+    /// A table file (TSV) with no header row.
+    #[error("empty table: no header row")]
+    EmptyTable,
+    /// A table row whose cell count differs from the header's.
+    #[error("line {line}: {found} cells, the header has {expected}")]
+    TableRowWidth {
+        /// 1-based line number.
+        line: usize,
+        /// Cells found.
+        found: usize,
+        /// Cells in the header.
+        expected: usize,
+    },
+    /// A table file whose bytes are not UTF-8 text.
+    #[error("not a table: expected UTF-8 text (tab-separated)")]
+    TableNotText,
     // Writing meshes and surfaces.
     /// An extra array whose length is not one tuple per point (or cell).
     #[error("{kind} array '{name}' has {len} values, expected {tuples} x {components}")]

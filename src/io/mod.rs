@@ -33,6 +33,7 @@ mod pvd;
 pub mod record;
 mod tables;
 mod targets;
+mod tsv;
 mod volume;
 mod vti;
 mod vtp;
@@ -51,6 +52,7 @@ pub use polyline_csv::{parse_polyline_csv, polyline_csv, read_polyline_csv, writ
 pub use pvd::write_pvd;
 pub use tables::{step_table_csv, step_table_markdown};
 pub use targets::{read_point_table, PointTable};
+pub use tsv::{read_tsv, write_tsv, Table};
 pub use volume::{natural_cmp, read_volume, write_mask, write_volume, VolumeReadOptions};
 pub use vti::{read_vti, write_vti, write_vti_arrays, VtiArray};
 pub use vtp::{read_vtp, write_vtp};

@@ -3,6 +3,9 @@
 //! steps (Fig. 3/9/17). Drawn with plotters into a pixel buffer, with the DejaVu Sans font
 //! embedded so that a fresh machine needs no system fonts.
 
+mod curves;
+pub use curves::{curves, Curve};
+
 use crate::geometry::{Mesh, Point};
 use crate::io::write_atomic;
 use crate::quality::HISTOGRAM_EDGES;

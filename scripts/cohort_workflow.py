@@ -1,0 +1,117 @@
+"""The cohort workflow end to end on a synthetic BIDS dataset (issue: cohorts on Snakemake).
+
+`ventrack phantom --bids` writes 3 subjects x 3 sessions with known truth; Snakemake runs
+`workflow/Snakefile` on it with 2 cores. Checked: every derivative name follows the BIDS entity
+rules; the cohort table's volumes (from the tracked mesh) are within 3% of the truth's; a rerun
+does nothing; touching one subject's scan reruns that subject (and the group) only; a
+deliberately broken subject fails alone while the others complete (--keep-going).
+"""
+
+import csv
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+VENTRACK = os.environ.get("VENTRACK", str(REPO / "target" / "release" / "ventrack"))
+SNAKEMAKE = [sys.executable, "-m", "snakemake"]
+# sub-<label>[_<key>-<value>...]_<suffix>.<extension>
+BIDS_NAME = re.compile(r"^sub-[A-Za-z0-9]+(_[A-Za-z0-9]+-[A-Za-z0-9]+)*_[A-Za-z0-9]+\.[a-z.]+$")
+
+
+def snakemake(work, config, *extra):
+    cmd = SNAKEMAKE + ["--snakefile", str(REPO / "workflow" / "Snakefile"), "--configfile",
+                       str(config), "--cores", "2", "--keep-going", *extra]
+    return subprocess.run(cmd, cwd=work, capture_output=True, text=True)
+
+
+def read_tsv(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f, delimiter="\t"))
+
+
+def write_config(work, root, out):
+    config = work / "config.yaml"
+    config.write_text(f'bids_root: "{root}"\noutput: "{out}"\nventrack: "{VENTRACK}"\n')
+    return config
+
+
+def check_names(out):
+    bad = []
+    for p in (out).rglob("*"):
+        rel = p.relative_to(out)
+        if p.is_dir() or rel.parts[0] == "group" or p.name in ("log.txt", "dataset_description.json"):
+            continue
+        if not BIDS_NAME.match(p.name):
+            bad.append(str(rel))
+    assert not bad, f"names that break the BIDS entity rules: {bad}"
+    assert not list(out.glob("sub-*/.ventrack")), "a finished subject keeps its staging folder"
+
+
+def check_volumes(root, out):
+    truth = {}
+    for t in root.glob("derivatives/truth/sub-*/sub-*_desc-ventricles_volumes.tsv"):
+        for r in read_tsv(t):
+            truth[(r["participant_id"], r["session_id"])] = float(r["volume_ml"])
+    tracked = {}
+    for r in read_tsv(out / "group" / "volumes.tsv"):
+        key = (r["participant_id"], r["session_id"])
+        tracked[key] = tracked.get(key, 0.0) + float(r["volume_ml"])
+    assert set(tracked) == set(truth), f"sessions {sorted(tracked)} vs truth {sorted(truth)}"
+    worst = 0.0
+    for key, v in sorted(tracked.items()):
+        err = (v - truth[key]) / truth[key]
+        print(f"  {key[0]} {key[1]}: mesh {v:.3f} mL, truth {truth[key]:.3f} mL ({100 * err:+.2f}%)")
+        worst = max(worst, abs(err))
+    assert worst <= 0.03, f"a volume differs from the truth by {100 * worst:.2f}% (> 3%)"
+
+
+def main():
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        root, out = work / "bids", work / "out"
+        subprocess.run([VENTRACK, "phantom", "--bids", str(root), "-q"], check=True, cwd=REPO)
+        config = write_config(work, root, out)
+        start = time.time()
+        r = snakemake(work, config)
+        wall = time.time() - start
+        assert r.returncode == 0, r.stdout + r.stderr
+        print(f"cohort of 3 subjects x 3 sessions: {wall:.1f} s wall on 2 cores")
+        check_names(out)
+        check_volumes(root, out)
+        # The SLURM profile is valid (a dry run plans the same jobs).
+        r = snakemake(work, config, "--workflow-profile", str(REPO / "workflow" / "profiles" / "slurm"), "--dry-run")
+        assert r.returncode == 0, r.stdout + r.stderr
+        # A rerun does nothing.
+        r = snakemake(work, config, "--dry-run")
+        assert r.returncode == 0 and "Nothing to be done" in r.stdout + r.stderr, r.stdout
+        # Touching one subject's scan reruns that subject and the group only.
+        scan = next(root.glob("sub-02/ses-02/anat/*_T1w.nii.gz"))
+        os.utime(scan, None)
+        r = snakemake(work, config, "--dry-run", "--printshellcmds")
+        cmds = [l for l in (r.stdout + r.stderr).splitlines() if "participant --participant-label" in l]
+        assert len(cmds) == 1 and "--participant-label 02" in cmds[0], cmds
+        # A broken subject fails alone: the others complete.
+        shutil.copytree(root / "sub-01", root / "sub-04")
+        for p in sorted((root / "sub-04").rglob("sub-01*")):
+            p.rename(p.with_name(p.name.replace("sub-01", "sub-04")))
+        next((root / "sub-04").glob("ses-02/anat/*_T1w.nii.gz")).write_bytes(b"not a NIfTI")
+        shutil.rmtree(out)
+        r = snakemake(work, config)
+        assert r.returncode != 0, "a broken subject must fail the workflow"
+        for ok in ("01", "02", "03"):
+            assert (out / f"sub-{ok}" / f"sub-{ok}_desc-ventricles_volumes.tsv").exists(), ok
+        assert not (out / "sub-04" / "sub-04_desc-ventricles_volumes.tsv").exists()
+        log = (out / "sub-04" / "log.txt").read_text()
+        assert "not a NIfTI" in log or "sub-04_ses-02_T1w" in log, log
+        print("broken subject sub-04 failed alone:", log.strip().splitlines()[-1])
+    print("cohort workflow: OK")
+
+
+if __name__ == "__main__":
+    main()
