@@ -89,6 +89,59 @@ pub struct TruthDistance {
     pub hausdorff_px: f64,
 }
 
+/// The ventricles' size at one scan time, from the tracked mesh, beside the segmentation's and
+/// the truth's, with the clinical measures read off the tracked boundary.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct VolumeRow {
+    /// Index of the time (0 is the first scan).
+    pub index: usize,
+    /// The scan's time.
+    pub time: f64,
+    /// Area (mm^2, 2D) or volume (mm^3, 3D) of each ventricle of the tracked mesh (each hole
+    /// the tracked boundary encloses), in the same order at every time.
+    pub ventricles: Vec<f64>,
+    /// Their sum.
+    pub total: f64,
+    /// The segmentation's ventricle area or volume (voxel count times voxel size).
+    pub segmented: f64,
+    /// The true mask's, when known (phantoms).
+    pub truth: Option<f64>,
+    /// The total in mL (3D only: mm^3 / 1000).
+    pub total_ml: Option<f64>,
+    /// Evans' index (2D axial slices): widest frontal-horn span over the widest span of the
+    /// outline.
+    pub evans_index: Option<f64>,
+    /// Frontal-occipital horn ratio (2D axial slices): the frontal and occipital horn spans'
+    /// mean over the outline's widest span.
+    pub frontal_occipital_horn_ratio: Option<f64>,
+}
+
+/// One input file and its checksum.
+#[derive(Debug, Clone, Serialize)]
+pub struct InputChecksum {
+    /// The file (as given).
+    pub file: String,
+    /// Its size in bytes (all files of a folder together).
+    pub bytes: u64,
+    /// CRC-32 of its bytes (of a folder: of its files in name order), in hex.
+    pub crc32: String,
+}
+
+/// What makes a run reproducible: the program, the command, the settings with every default
+/// filled in, and the inputs. These are the only fields two runs of the same inputs may
+/// differ in.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Provenance {
+    /// `ventrack` and its version.
+    pub version: String,
+    /// The command line, one argument per entry.
+    pub command_line: Vec<String>,
+    /// The resolved settings (the scenario with every default filled in).
+    pub settings: serde_json::Value,
+    /// The input files and their checksums.
+    pub inputs: Vec<InputChecksum>,
+}
+
 /// Everything `report.md` and `quality.json` show.
 #[derive(Debug, Clone, Serialize)]
 pub struct Record {
@@ -108,11 +161,16 @@ pub struct Record {
     pub steps: Vec<StepRow>,
     /// Why the run stopped early, if it did.
     pub failure: Option<String>,
+    /// The ventricles' size at every time reached (filled by the output folder).
+    pub volumes: Vec<VolumeRow>,
+    /// Version, command line, settings and inputs (filled by the output folder).
+    pub provenance: Option<Provenance>,
 }
 
-/// Writes `quality.csv`, `quality.json` and `report.md` into `out`.
+/// Writes `quality.csv`, `volumes.csv`, `quality.json` and `report.md` into `out`.
 pub fn write_record(out: &Path, rec: &Record) -> Result<()> {
     write_text(&out.join("quality.csv"), &quality_csv(rec))?;
+    write_text(&out.join("volumes.csv"), &volumes_csv(rec))?;
     let json = serde_json::to_string_pretty(rec)
         .map_err(|e| Error::Failed(format!("quality.json: {e}")))?;
     write_text(&out.join("quality.json"), &json)?;
@@ -178,11 +236,113 @@ pub fn report_markdown(rec: &Record) -> String {
         );
     }
     let _ = writeln!(md, "{}D. {}\n", rec.dim, rec.initial_mesh);
+    volumes_table(&mut md, rec);
     times_table(&mut md, rec);
     quality_table(&mut md, rec);
     steps_table(&mut md, rec);
     md.push_str(FILES);
+    provenance_section(&mut md, rec);
     md
+}
+
+/// The volume table as CSV: one row per time, one column per ventricle.
+pub fn volumes_csv(rec: &Record) -> String {
+    let n = rec
+        .volumes
+        .iter()
+        .map(|r| r.ventricles.len())
+        .max()
+        .unwrap_or(0);
+    let unit = if rec.dim == 2 { "mm2" } else { "mm3" };
+    let mut csv = String::from("index,time");
+    for k in 1..=n {
+        let _ = write!(csv, ",ventricle_{k}_{unit}");
+    }
+    let _ = writeln!(
+        csv,
+        ",total_{unit},segmented_{unit},truth_{unit},total_ml,evans_index,\
+         frontal_occipital_horn_ratio"
+    );
+    let opt = |x: Option<f64>| x.map(|v| v.to_string()).unwrap_or_default();
+    for r in &rec.volumes {
+        let _ = write!(csv, "{},{}", r.index, r.time);
+        for k in 0..n {
+            let _ = write!(csv, ",{}", opt(r.ventricles.get(k).copied()));
+        }
+        let _ = writeln!(
+            csv,
+            ",{},{},{},{},{},{}",
+            r.total,
+            r.segmented,
+            opt(r.truth),
+            opt(r.total_ml),
+            opt(r.evans_index),
+            opt(r.frontal_occipital_horn_ratio)
+        );
+    }
+    csv
+}
+
+fn volumes_table(md: &mut String, rec: &Record) {
+    if rec.volumes.is_empty() {
+        return;
+    }
+    let unit = if rec.dim == 2 { "mm^2" } else { "mm^3" };
+    let _ = writeln!(
+        md,
+        "## Ventricles\n\nFrom the tracked mesh (the exact area or volume of every hole its \
+         boundary encloses), beside the segmentation's and the truth's.\n\n| # | time | each \
+         ({unit}) | tracked ({unit}) | segmented ({unit}) | truth ({unit}) | tracked vs truth \
+         | mL | Evans' index | FOHR |\n|---|---|---|---|---|---|---|---|---|---|"
+    );
+    let opt =
+        |x: Option<f64>, p: usize| x.map(|v| format!("{v:.p$}")).unwrap_or_else(|| "-".into());
+    for r in &rec.volumes {
+        let each: Vec<String> = r.ventricles.iter().map(|v| format!("{v:.1}")).collect();
+        let diff = r
+            .truth
+            .filter(|&t| t > 0.0)
+            .map(|t| format!("{:+.1}%", 100.0 * (r.total - t) / t))
+            .unwrap_or_else(|| "-".into());
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {:.1} | {:.1} | {} | {diff} | {} | {} | {} |",
+            r.index,
+            r.time,
+            each.join(" / "),
+            r.total,
+            r.segmented,
+            opt(r.truth, 1),
+            opt(r.total_ml, 3),
+            opt(r.evans_index, 3),
+            opt(r.frontal_occipital_horn_ratio, 3)
+        );
+    }
+    md.push('\n');
+}
+
+fn provenance_section(md: &mut String, rec: &Record) {
+    let Some(p) = &rec.provenance else {
+        return;
+    };
+    let _ = writeln!(
+        md,
+        "\n## Reproducibility\n\n- program: {}\n- command: `{}`",
+        p.version,
+        p.command_line.join(" ")
+    );
+    for i in &p.inputs {
+        let _ = writeln!(
+            md,
+            "- input `{}`: {} bytes, CRC-32 {}",
+            i.file, i.bytes, i.crc32
+        );
+    }
+    let settings = serde_json::to_string_pretty(&p.settings).unwrap_or_default();
+    let _ = writeln!(
+        md,
+        "\nThe resolved settings (every default filled in):\n\n```json\n{settings}\n```"
+    );
 }
 
 fn times_table(md: &mut String, rec: &Record) {
@@ -297,9 +457,12 @@ fn steps_table(md: &mut String, rec: &Record) {
 
 const FILES: &str = "\n## Files\n\n- `series.pvd`: every step after improvement (real times); \
 `deformed.pvd`: the same steps straight out of FEMWARP; `times.pvd`: the mesh at each \
-scan time. Point array `displacement` (from the initial mesh), `boundary_id`; cell \
-arrays `inverse_mean_ratio`, `inverted`, `region`.\n- `scans.pvd`: images, masks and \
-level sets.\n- `boundary_T.vtp`: the tracked boundary vertices (same index at every \
-time).\n- `quality.csv`, `quality.json`: the step table.\n- `figures/`: quality \
-histograms, boundary movement per vertex, meshes (2D).\n- `log.txt`: the decisions \
-of the run.\n";
+scan time (the step files it reached, not copies). VTU files are zlib-compressed. Point \
+arrays `displacement` (from the initial mesh), `boundary_id`; cell arrays \
+`inverse_mean_ratio`, `inverted` (Int32, 0 or 1), `region`.\n- `scans.pvd`: images, masks \
+and level sets; `scans/*.nii.gz`: the masks and level sets as NIfTI (RAS+).\n- \
+`boundary.pvd` with `boundary_T.vtp`: the tracked boundary vertices (same index at every \
+time) with `movement`, `normal_displacement` (from the previous time, outward positive) and \
+`normal_displacement_since_first`.\n- `volumes.csv`: the ventricles' size at every time. \
+`quality.csv`, `quality.json`: the step table.\n- `figures/`: volumes over time, quality \
+histograms, boundary movement, meshes (2D).\n- `log.txt`: the decisions of the run.\n";

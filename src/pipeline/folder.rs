@@ -2,30 +2,44 @@
 //! file atomically, so a run that fails part way keeps the times it finished.
 //!
 //! `series.pvd` (improved steps, real times), `deformed.pvd` (FEMWARP alone), `times.pvd` (the
-//! mesh at each scan time), `steps/*.vtu`, `scans.pvd` with `scans/scan_T.vti` (image, masks,
-//! level sets), `boundary_T.vtp`, `quality.csv`, `quality.json`, `report.md`, `log.txt` and
-//! `figures/*.png`.
+//! step files of the scan times, no copies), `steps/*.vtu` (zlib-compressed), `scans.pvd` with
+//! `scans/scan_T.vti` (image, masks, level sets) and their NIfTI copies `scans/*_T.nii.gz`
+//! (RAS+), `boundary.pvd` with `boundary_T.vtp` (movement and signed normal displacement),
+//! `volumes.csv`, `quality.csv`, `quality.json`, `report.md`, `log.txt` and `figures/*.png`.
 
+use std::any::Any;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use indicatif::{ProgressBar, ProgressStyle};
 
+use super::measures::{signed_normal_displacement, ventricle_measures};
 use super::sink::{Reached, Sink, Start, Step};
 use super::{Scan, Segmented, TrackError};
 use crate::geometry::{Dim, Dimension, Mesh, Point, Surface};
-use crate::io::record::{write_record, Record};
-use crate::io::{self, Fields, VtiArray};
+use crate::image::{mask_measure, Volume};
+use crate::io::record::{write_record, InputChecksum, Provenance, Record, VolumeRow};
+use crate::io::{self, Fields, NiftiCopy, VtiArray, WorldFrame};
 use crate::quality::cell_qualities;
 use crate::{Error, Result};
 
 /// How a run's output folder behaves.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Default)]
 pub struct RunOptions {
     /// Replace an existing output folder.
     pub force: bool,
     /// No progress output (the log file is still written).
     pub quiet: bool,
+    /// Version, command line and settings for the report (the folder adds the scans'
+    /// checksums); none from library callers that do not say.
+    pub provenance: Option<Provenance>,
+}
+
+/// What the folder keeps of each scan for the volume table.
+#[derive(Debug, Clone, Copy)]
+struct ScanSize {
+    segmented: f64,
+    truth: Option<f64>,
 }
 
 /// The output folder sink.
@@ -37,6 +51,12 @@ pub struct OutputFolder {
     series: Vec<(f64, String)>,
     deformed: Vec<(f64, String)>,
     at_times: Vec<(f64, String)>,
+    boundaries: Vec<(f64, String)>,
+    provenance: Option<Provenance>,
+    sizes: Vec<ScanSize>,
+    volumes: Vec<VolumeRow>,
+    /// The first time's boundary (a `Surface<D>`), for the displacement since the first.
+    first: Option<Box<dyn Any>>,
 }
 
 impl OutputFolder {
@@ -60,6 +80,11 @@ impl OutputFolder {
             series: Vec::new(),
             deformed: Vec::new(),
             at_times: Vec::new(),
+            boundaries: Vec::new(),
+            provenance: opts.provenance.clone(),
+            sizes: Vec::new(),
+            volumes: Vec::new(),
+            first: None,
         })
     }
 
@@ -71,13 +96,16 @@ impl OutputFolder {
     fn write_series(&self) -> Result<()> {
         io::write_pvd(&self.out.join("series.pvd"), &self.series)?;
         io::write_pvd(&self.out.join("deformed.pvd"), &self.deformed)?;
-        io::write_pvd(&self.out.join("times.pvd"), &self.at_times)
+        io::write_pvd(&self.out.join("times.pvd"), &self.at_times)?;
+        io::write_pvd(&self.out.join("boundary.pvd"), &self.boundaries)
     }
 
     fn write_record(&self, record: &Record) -> Result<()> {
         let rec = Record {
             name: self.name.clone(),
             description: self.description.clone(),
+            volumes: self.volumes.clone(),
+            provenance: self.provenance.clone(),
             ..record.clone()
         };
         write_record(&self.out, &rec)
@@ -99,6 +127,51 @@ impl OutputFolder {
             &step_fields(mesh, initial, time),
         )
     }
+
+    /// The boundary of time `t` with its motion arrays, listed in `boundary.pvd`.
+    fn write_boundary<const D: usize>(
+        &mut self,
+        t: usize,
+        time: f64,
+        boundary: &Surface<D>,
+        fields: Fields,
+    ) -> Result<()>
+    where
+        Dim<D>: Dimension<D>,
+    {
+        let name = format!("boundary_{t:03}.vtp");
+        io::write_vtp(&self.out.join(&name), boundary, &fields.at_time(time))?;
+        self.boundaries.push((time, name));
+        self.write_series()
+    }
+
+    /// The volume row of time `t` from its tracked boundary, and the volume figure so far.
+    fn add_volumes<const D: usize>(&mut self, t: usize, time: f64, b: &Surface<D>) -> Result<()>
+    where
+        Dim<D>: Dimension<D> + Figures<D>,
+    {
+        let ventricles = ventricle_measures(b);
+        let total: f64 = ventricles.iter().sum();
+        let size = self.sizes.get(t).copied();
+        let (evans, fohr) = <Dim<D> as Figures<D>>::horn_ratios(b);
+        self.volumes.push(VolumeRow {
+            index: t,
+            time,
+            total,
+            ventricles,
+            segmented: size.map_or(f64::NAN, |s| s.segmented),
+            truth: size.and_then(|s| s.truth),
+            total_ml: (D == 3).then_some(total / 1000.0),
+            evans_index: evans,
+            frontal_occipital_horn_ratio: fohr,
+        });
+        crate::report::volume_plot(
+            &self.out.join("figures/volumes.png"),
+            &format!("{}: ventricles over time", self.name),
+            D,
+            &self.volumes,
+        )
+    }
 }
 
 impl<const D: usize> Sink<D> for OutputFolder
@@ -118,7 +191,18 @@ where
         for (t, (scan, d)) in scans.iter().zip(segmented).enumerate() {
             let name = format!("scans/scan_{t:03}.vti");
             write_scan(&self.out.join(&name), d)?;
+            let frame = io::world_frame_of(Path::new(&scan.name));
+            write_scan_nifti(&self.out.join("scans"), t, d, frame)?;
             series.push((scan.time, name));
+            self.sizes.push(ScanSize {
+                segmented: mask_measure(&d.ventricles),
+                truth: scan.truth.as_ref().map(mask_measure),
+            });
+        }
+        if let Some(p) = &mut self.provenance {
+            for scan in scans {
+                p.inputs.push(checksum(Path::new(&scan.name))?);
+            }
         }
         io::write_pvd(&self.out.join("scans.pvd"), &series)
     }
@@ -129,12 +213,11 @@ where
         self.series.push((s.time, name.clone()));
         self.deformed.push((s.time, name.clone()));
         self.at_times.push((s.time, name));
-        self.write_series()?;
-        io::write_vtp(
-            &self.out.join("boundary_000.vtp"),
-            s.boundary,
-            &Fields::default(),
-        )?;
+        let zeros = vec![0.0; s.boundary.points.len()];
+        let fields = boundary_fields(&zeros, &zeros, &zeros);
+        self.write_boundary(0, s.time, s.boundary, fields)?;
+        self.first = Some(Box::new(s.boundary.clone()));
+        self.add_volumes(0, s.time, s.boundary)?;
         let title = format!("initial mesh (t = {})", s.time);
         <Dim<D> as Figures<D>>::mesh(&self.out.join("figures/mesh_000.png"), &title, s.mesh)
     }
@@ -152,15 +235,27 @@ where
 
     fn time(&mut self, r: &Reached<'_, D>) -> Result<()> {
         let t = r.index;
-        let name = format!("time_{t:03}.vtu");
-        self.write_mesh(&name, r.mesh, r.initial_points, r.time)?;
-        self.at_times.push((r.time, name));
-        self.write_series()?;
-        io::write_vtp(
-            &self.out.join(format!("boundary_{t:03}.vtp")),
-            r.boundary,
-            &Fields::default().point("movement", r.movement.to_vec(), 1),
-        )?;
+        // The mesh at a scan time is the last improved step's: list that file, no copy.
+        let close = |a: f64| (a - r.time).abs() <= 1e-9 * r.time.abs().max(1.0);
+        match self.series.last().filter(|(st, _)| close(*st)).cloned() {
+            Some((_, name)) => self.at_times.push((r.time, name)),
+            _ => {
+                let name = format!("steps/time_{t:03}.vtu");
+                self.write_mesh(&name, r.mesh, r.initial_points, r.time)?;
+                self.at_times.push((r.time, name));
+            }
+        }
+        let signed = signed_normal_displacement(r.previous, r.boundary)
+            .unwrap_or_else(|| vec![0.0; r.boundary.points.len()]);
+        let first = self
+            .first
+            .as_ref()
+            .and_then(|b| b.downcast_ref::<Surface<D>>())
+            .and_then(|f| signed_normal_displacement(f, r.boundary))
+            .unwrap_or_else(|| vec![0.0; r.boundary.points.len()]);
+        let fields = boundary_fields(r.movement, &signed, &first);
+        self.write_boundary(t, r.time, r.boundary, fields)?;
+        self.add_volumes(t, r.time, r.boundary)?;
         <Dim<D> as Figures<D>>::movement(
             &self
                 .out
@@ -168,6 +263,7 @@ where
             &format!("time {} -> {t}", t - 1),
             r.previous,
             r.boundary,
+            &signed,
         )?;
         <Dim<D> as Figures<D>>::mesh(
             &self.out.join(format!("figures/mesh_{t:03}.png")),
@@ -198,6 +294,17 @@ where
     }
 }
 
+/// The point arrays of a boundary file: the distance each vertex moved since the previous time
+/// and its signed normal displacement (outward positive) since the previous and the first
+/// time. (A persistent vertex id and the mesh generation, once the tracking gives them, go
+/// here as integer point arrays and field data.)
+fn boundary_fields(movement: &[f64], signed: &[f64], since_first: &[f64]) -> Fields {
+    Fields::default()
+        .point("movement", movement.to_vec(), 1)
+        .point("normal_displacement", signed.to_vec(), 1)
+        .point("normal_displacement_since_first", since_first.to_vec(), 1)
+}
+
 /// The image, masks and level sets of one time as `.vti`.
 fn write_scan(path: &Path, d: &Segmented) -> Result<()> {
     let array = |name, values| VtiArray {
@@ -218,7 +325,56 @@ fn write_scan(path: &Path, d: &Segmented) -> Result<()> {
     )
 }
 
-/// Point and cell arrays of one step: displacement from the initial mesh, quality.
+/// The masks (8-bit labels) and level sets (float32) of time `t` as NIfTI copies in RAS+, for
+/// ITK-SNAP, FSLeyes and 3D Slicer; a 2D scan as a one-slice volume.
+fn write_scan_nifti(dir: &Path, t: usize, d: &Segmented, frame: WorldFrame) -> Result<()> {
+    let list: [(&str, &Volume, bool); 4] = [
+        ("ventricles", &d.ventricles, true),
+        ("outer", &d.outer, true),
+        ("level_set", &d.phi, false),
+        ("domain_level_set", &d.domain, false),
+    ];
+    for (what, vol, labels) in list {
+        let copy = NiftiCopy {
+            frame,
+            labels,
+            one_slice_volume: true,
+        };
+        io::write_nifti_with(&dir.join(format!("{what}_{t:03}.nii.gz")), vol, &copy)?;
+    }
+    Ok(())
+}
+
+/// The size and CRC-32 of an input file, or of a folder's files in name order.
+pub fn checksum(path: &Path) -> Result<InputChecksum> {
+    let mut files = if path.is_dir() {
+        let rd = std::fs::read_dir(path).map_err(|e| Error::io(path, e))?;
+        let mut v: Vec<PathBuf> = rd
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.is_file())
+            .collect();
+        v.sort();
+        v
+    } else {
+        vec![path.to_path_buf()]
+    };
+    files.dedup();
+    let mut crc = flate2::Crc::new();
+    let mut bytes = 0u64;
+    for f in &files {
+        let data = std::fs::read(f).map_err(|e| Error::io(f, e))?;
+        bytes += data.len() as u64;
+        crc.update(&data);
+    }
+    Ok(InputChecksum {
+        file: path.display().to_string(),
+        bytes,
+        crc32: format!("{:08x}", crc.sum()),
+    })
+}
+
+/// Point and cell arrays of one step: displacement from the initial mesh, quality, and the
+/// inverted flag as an integer (0 or 1).
 fn step_fields<const D: usize>(mesh: &Mesh<D>, initial: &[Point<D>], time: f64) -> Fields
 where
     Dim<D>: Dimension<D>,
@@ -233,9 +389,9 @@ where
     Fields::default()
         .point("displacement", disp, 3)
         .cell("inverse_mean_ratio", q.iter().map(|c| c.q).collect(), 1)
-        .cell(
+        .cell_int(
             "inverted",
-            q.iter().map(|c| f64::from(u8::from(c.inverted))).collect(),
+            q.iter().map(|c| i32::from(c.inverted)).collect(),
             1,
         )
         .at_time(time)
@@ -262,12 +418,23 @@ fn histograms(path: &Path, rec: &Record) -> Result<()> {
     crate::report::quality_histograms(path, &panels)
 }
 
-/// The figures that differ by dimension.
+/// The figures and measures that differ by dimension.
 pub trait Figures<const D: usize> {
     /// A picture of the mesh coloured by quality (2D; a 3D mesh is looked at in ParaView).
     fn mesh(path: &Path, title: &str, mesh: &Mesh<D>) -> Result<()>;
-    /// The boundary movement from one time to the next (in 3D projected on the x-y plane).
-    fn movement(path: &Path, title: &str, from: &Surface<D>, to: &Surface<D>) -> Result<()>;
+    /// The boundary movement from one time to the next (in 3D projected on the x-y plane),
+    /// with the signed normal displacement of each vertex.
+    fn movement(
+        path: &Path,
+        title: &str,
+        from: &Surface<D>,
+        to: &Surface<D>,
+        signed: &[f64],
+    ) -> Result<()>;
+    /// Evans' index and the frontal-occipital horn ratio of an axial slice (2D only).
+    fn horn_ratios(_boundary: &Surface<D>) -> (Option<f64>, Option<f64>) {
+        (None, None)
+    }
 }
 
 impl Figures<2> for Dim<2> {
@@ -276,8 +443,21 @@ impl Figures<2> for Dim<2> {
         crate::report::mesh_figure(path, title, mesh, &q)
     }
 
-    fn movement(path: &Path, title: &str, from: &Surface<2>, to: &Surface<2>) -> Result<()> {
-        crate::report::boundary_movement(path, title, &from.points, &to.points)
+    fn movement(
+        path: &Path,
+        title: &str,
+        from: &Surface<2>,
+        to: &Surface<2>,
+        signed: &[f64],
+    ) -> Result<()> {
+        crate::report::boundary_movement(path, title, &from.points, &to.points, signed)
+    }
+
+    fn horn_ratios(boundary: &Surface<2>) -> (Option<f64>, Option<f64>) {
+        match super::measures::horn_ratios(boundary) {
+            Some((e, f)) => (Some(e), Some(f)),
+            None => (None, None),
+        }
     }
 }
 
@@ -286,15 +466,16 @@ impl Figures<3> for Dim<3> {
         Ok(())
     }
 
-    fn movement(path: &Path, title: &str, from: &Surface<3>, to: &Surface<3>) -> Result<()> {
-        let xy = |s: &Surface<3>| -> Vec<Point<2>> {
-            s.points
-                .iter()
-                .map(|p| Point::<2>::new(p[0], p[1]))
-                .collect()
-        };
+    fn movement(
+        path: &Path,
+        title: &str,
+        from: &Surface<3>,
+        to: &Surface<3>,
+        signed: &[f64],
+    ) -> Result<()> {
         let title = format!("{title} (x-y projection)");
-        crate::report::boundary_movement(path, &title, &xy(from), &xy(to))
+        let (a, b) = (from.project_xy(), to.project_xy());
+        crate::report::boundary_movement(path, &title, &a.points, &b.points, signed)
     }
 }
 

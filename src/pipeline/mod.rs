@@ -15,6 +15,7 @@ mod config;
 mod error;
 mod folder;
 mod initial;
+mod measures;
 mod prepare;
 mod scan;
 mod scenario;
@@ -26,8 +27,12 @@ pub use config::{
     BoundaryConfig, BoundaryMethod, MeshConfig, Outer, TrackConfig, DEFAULT_GRADE_2D,
 };
 pub use error::TrackError;
-pub use folder::{Figures, OutputFolder, RunOptions};
+pub use folder::{checksum, Figures, OutputFolder, RunOptions};
 pub use initial::{InitialMesh, Mesher};
+pub use measures::{
+    component_measures, horn_ratios, outward_vertex_normals, signed_normal_displacement,
+    ventricle_measures,
+};
 pub use prepare::{prepare, Scans};
 pub use scan::{Evolution, Scan, Segmented};
 pub use scenario::{ScanEntry, Scenario};

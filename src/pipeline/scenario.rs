@@ -6,11 +6,11 @@ use super::{BoundaryConfig, MeshConfig, TrackConfig, TrackError};
 use crate::quality::ImproveOptions;
 use crate::warp::WarpOptions;
 use crate::{Error, Result};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// A scenario file. Paths inside are relative to the file's folder.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
     /// Short name, used in the report.
@@ -40,7 +40,7 @@ pub struct Scenario {
 }
 
 /// One scan: an image, stack, NIfTI volume or DICOM folder at a time after treatment.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScanEntry {
     /// The image file or folder.

@@ -61,6 +61,8 @@ where
             times: Vec::new(),
             steps: Vec::new(),
             failure: None,
+            volumes: Vec::new(),
+            provenance: None,
         },
         meshes: Vec::new(),
         boundaries: Vec::new(),

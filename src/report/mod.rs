@@ -11,6 +11,9 @@ use plotters::prelude::*;
 use std::path::Path;
 use std::sync::Once;
 
+mod volumes;
+pub use volumes::volume_plot;
+
 const FONT: &str = "sans-serif";
 
 fn register_font() {
@@ -154,19 +157,23 @@ pub fn quality_histogram(path: &Path, histogram: &[usize; 11], title: &str) -> R
     })
 }
 
-/// Boundary movement between two times (the paper's Fig. 5/13/19): (a) an arrow from each
-/// vertex to the vertex of the same index at the later time, (b) the distance per vertex index.
+/// Boundary movement between two times (the paper's Fig. 5/13/19): (a) each vertex at the
+/// earlier and the later time joined by its path, in world mm; (b) per vertex index, the
+/// distance it moved and its signed normal displacement (outward positive), in mm.
 pub fn boundary_movement(
     path: &Path,
     title: &str,
     from: &[Point<2>],
     to: &[Point<2>],
+    signed: &[f64],
 ) -> Result<()> {
-    if from.len() != to.len() || from.is_empty() {
+    if from.len() != to.len() || from.is_empty() || signed.len() != from.len() {
         return Err(Error::BadInput(format!(
-            "boundary movement needs two equal, non-empty vertex lists ({} and {})",
+            "boundary movement needs equal, non-empty vertex lists and one displacement per \
+             vertex ({}, {} and {})",
             from.len(),
-            to.len()
+            to.len(),
+            signed.len()
         )));
     }
     let dist: Vec<f64> = from.iter().zip(to).map(|(a, b)| (b - a).norm()).collect();
@@ -176,42 +183,83 @@ pub fn boundary_movement(
         hi = hi.sup(p);
     }
     let pad = 0.05 * (hi - lo).max();
-    render(path, (1000, 460), |root| {
+    render(path, (1200, 560), |root| {
         root.fill(&WHITE)?;
-        let (left, right) = root.split_horizontally(500);
+        let (left, right) = root.split_horizontally(560);
         let mut a = ChartBuilder::on(&left)
-            .caption(format!("{title}: movement"), (FONT, 16))
+            .caption(format!("{title}: vertex paths"), (FONT, 17))
             .margin(10)
-            .x_label_area_size(30)
-            .y_label_area_size(40)
+            .x_label_area_size(40)
+            .y_label_area_size(55)
             .build_cartesian_2d(lo.x - pad..hi.x + pad, lo.y - pad..hi.y + pad)?;
-        a.configure_mesh().label_style((FONT, 10)).draw()?;
-        a.draw_series(
-            from.iter()
-                .map(|p| Circle::new((p.x, p.y), 2, BLUE.filled())),
-        )?;
-        a.draw_series(to.iter().map(|p| Circle::new((p.x, p.y), 2, RED.filled())))?;
+        a.configure_mesh()
+            .x_desc("x (mm)")
+            .y_desc("y (mm)")
+            .label_style((FONT, 12))
+            .draw()?;
         a.draw_series(
             from.iter()
                 .zip(to)
                 .map(|(p, q)| PathElement::new(vec![(p.x, p.y), (q.x, q.y)], BLACK)),
-        )?;
-        let dmax = dist.iter().copied().fold(0.0, f64::max).max(1e-12) * 1.1;
+        )?
+        .label("path of a vertex")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK));
+        a.draw_series(
+            from.iter()
+                .map(|p| Circle::new((p.x, p.y), 2, BLUE.filled())),
+        )?
+        .label("earlier time")
+        .legend(|(x, y)| Circle::new((x + 9, y), 3, BLUE.filled()));
+        a.draw_series(to.iter().map(|p| Circle::new((p.x, p.y), 2, RED.filled())))?
+            .label("later time")
+            .legend(|(x, y)| Circle::new((x + 9, y), 3, RED.filled()));
+        a.configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font((FONT, 12))
+            .draw()?;
+        let top = dist
+            .iter()
+            .chain(signed)
+            .map(|v| v.abs())
+            .fold(0.0, f64::max)
+            .max(1e-6)
+            * 1.15;
         let mut b = ChartBuilder::on(&right)
-            .caption(format!("{title}: distance per vertex"), (FONT, 16))
+            .caption(format!("{title}: motion per vertex"), (FONT, 17))
             .margin(10)
-            .x_label_area_size(30)
-            .y_label_area_size(50)
-            .build_cartesian_2d(0f64..dist.len() as f64, 0f64..dmax)?;
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0f64..dist.len() as f64, -top..top)?;
         b.configure_mesh()
-            .x_desc("vertex index")
-            .y_desc("distance")
-            .label_style((FONT, 10))
+            .x_desc("boundary vertex index")
+            .y_desc("displacement (mm)")
+            .label_style((FONT, 12))
             .draw()?;
         b.draw_series(LineSeries::new(
-            dist.iter().enumerate().map(|(i, &d)| (i as f64, d)),
-            RGBColor(60, 110, 180),
+            [(0.0, 0.0), (dist.len() as f64, 0.0)],
+            RGBColor(160, 160, 160),
         ))?;
+        let grey = RGBColor(60, 110, 180);
+        b.draw_series(LineSeries::new(
+            dist.iter().enumerate().map(|(i, &d)| (i as f64, d)),
+            grey,
+        ))?
+        .label("distance moved")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], grey));
+        let orange = RGBColor(230, 100, 20);
+        b.draw_series(LineSeries::new(
+            signed.iter().enumerate().map(|(i, &d)| (i as f64, d)),
+            orange.stroke_width(2),
+        ))?
+        .label("signed normal displacement (outward +)")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], orange.stroke_width(2)));
+        b.configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font((FONT, 12))
+            .draw()?;
         root.present()?;
         Ok(())
     })
@@ -274,9 +322,11 @@ mod tests {
             .collect();
         let to: Vec<Point<2>> = from.iter().map(|p| p * 0.8).collect();
         let b = dir.path().join("b.png");
-        boundary_movement(&b, "t0 to t1", &from, &to).unwrap();
+        let signed = vec![-0.2; from.len()];
+        boundary_movement(&b, "t0 to t1", &from, &to, &signed).unwrap();
         assert!(image::open(&b).is_ok());
-        assert!(boundary_movement(&b, "x", &from, &to[..3]).is_err());
+        assert!(boundary_movement(&b, "x", &from, &to[..3], &signed).is_err());
+        assert!(boundary_movement(&b, "x", &from, &to, &signed[..3]).is_err());
         assert_eq!(bin_label(0), "1.0-1.2");
         assert_eq!(bin_label(10), ">3");
     }

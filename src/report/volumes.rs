@@ -1,0 +1,123 @@
+//! The ventricles' size over time: one line per ventricle and their total from the tracked
+//! mesh, the segmentation's total dotted and the truth's dashed.
+
+use super::{render, FONT};
+use crate::io::record::VolumeRow;
+use crate::{Error, Result};
+use plotters::prelude::*;
+use std::path::Path;
+
+/// Colours of the ventricle lines, in order (then repeated).
+const PALETTE: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+];
+
+/// Draws the volume (3D, mL) or area (2D, mm^2) over time of every ventricle, their total,
+/// the segmentation's total and the truth's when known.
+pub fn volume_plot(path: &Path, title: &str, dim: usize, rows: &[VolumeRow]) -> Result<()> {
+    if rows.is_empty() {
+        return Err(Error::BadInput("no volume to plot".into()));
+    }
+    // 3D volumes in mL, 2D areas in mm^2.
+    let (scale, unit, what) = if dim == 3 {
+        (1e-3, "mL", "volume")
+    } else {
+        (1.0, "mm²", "area")
+    };
+    let n = rows.iter().map(|r| r.ventricles.len()).max().unwrap_or(0);
+    let mut lines: Vec<(String, Vec<(f64, f64)>, ShapeStyle, bool)> = Vec::new();
+    for k in 0..n {
+        let pts = rows
+            .iter()
+            .filter_map(|r| r.ventricles.get(k).map(|v| (r.time, v * scale)))
+            .collect();
+        let style = PALETTE[k % PALETTE.len()].stroke_width(2);
+        lines.push((format!("ventricle {}", k + 1), pts, style, false));
+    }
+    let total = rows.iter().map(|r| (r.time, r.total * scale)).collect();
+    lines.push((
+        "total, tracked mesh".into(),
+        total,
+        BLACK.stroke_width(3),
+        false,
+    ));
+    let seg = rows.iter().map(|r| (r.time, r.segmented * scale)).collect();
+    lines.push((
+        "total, segmentation".into(),
+        seg,
+        RGBColor(120, 120, 120).stroke_width(2),
+        true,
+    ));
+    let truth: Vec<(f64, f64)> = rows
+        .iter()
+        .filter_map(|r| r.truth.map(|t| (r.time, t * scale)))
+        .collect();
+    if !truth.is_empty() {
+        lines.push(("total, truth".into(), truth, RED.stroke_width(2), true));
+    }
+    let t0 = rows.iter().map(|r| r.time).fold(f64::INFINITY, f64::min);
+    let t1 = rows
+        .iter()
+        .map(|r| r.time)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let span = if t1 > t0 { t1 - t0 } else { 1.0 };
+    let ymax = lines
+        .iter()
+        .flat_map(|l| l.1.iter().map(|p| p.1))
+        .filter(|v| v.is_finite())
+        .fold(0.0, f64::max)
+        .max(1e-9)
+        * 1.15;
+    render(path, (900, 560), |root| {
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, (FONT, 20))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(70)
+            .build_cartesian_2d(t0 - 0.04 * span..t1 + 0.04 * span, 0.0..ymax)?;
+        chart
+            .configure_mesh()
+            .x_desc("time (scan time units)")
+            .y_desc(format!("ventricle {what} ({unit})"))
+            .label_style((FONT, 13))
+            .draw()?;
+        for (label, pts, style, dashed) in lines {
+            let pts: Vec<(f64, f64)> = pts.into_iter().filter(|p| p.1.is_finite()).collect();
+            let legend_style = style;
+            if dashed {
+                chart
+                    .draw_series(DashedLineSeries::new(pts.clone(), 8, 5, style))?
+                    .label(label)
+                    .legend(move |(x, y)| {
+                        PathElement::new(
+                            vec![(x, y), (x + 10, y), (x + 14, y), (x + 22, y)],
+                            legend_style,
+                        )
+                    });
+            } else {
+                chart
+                    .draw_series(LineSeries::new(pts.clone(), style))?
+                    .label(label)
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 22, y)], legend_style)
+                    });
+            }
+            chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, style.color.filled())))?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font((FONT, 13))
+            .draw()?;
+        root.present()?;
+        Ok(())
+    })
+}
