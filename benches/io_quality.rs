@@ -8,7 +8,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 use ventrack::geometry::{Mesh, Point};
-use ventrack::io::{read_vtu, write_vtu, write_vtu_with, Fields, ReadOptions, VtuOptions};
+use ventrack::io::{read_vtu, write_vtu_with, Fields, ReadOptions, VtuOptions};
 use ventrack::quality::{cell_qualities, QualityStats};
 
 /// The structured cube [0,1]^3 with `n` vertices per side, each small cube split into the 6
@@ -97,8 +97,9 @@ fn main() {
         Mesh::<3>::new(mesh.points.clone(), mesh.cells.clone(), None, false).expect("valid")
     });
     let vtu = dir.join("cube.vtu");
+    let plain = VtuOptions { compress: false };
     let (t_write, _) = time(reps, || {
-        write_vtu(&vtu, &mesh, &Fields::default()).expect("write")
+        write_vtu_with(&vtu, &mesh, &Fields::default(), &plain).expect("write")
     });
     let size = std::fs::metadata(&vtu).map(|m| m.len()).unwrap_or(0);
     let zvtu = dir.join("cube_zlib.vtu");

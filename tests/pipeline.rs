@@ -136,10 +136,48 @@ fn run_and_check(scenario: &str, dim: usize) -> serde_json::Value {
         "figures/quality_histograms.png",
         "figures/movement_000_001.png",
         "boundary_001.vtp",
-        "time_001.vtu",
+        "boundary.pvd",
+        "volumes.csv",
+        "figures/volumes.png",
+        "scans/ventricles_000.nii.gz",
+        "scans/level_set_001.nii.gz",
     ] {
         assert!(out.join(f).exists(), "{f} missing");
     }
+    // One file per step: the scan times list the step files they reached, no copies.
+    assert!(!out.join("time_001.vtu").exists());
+    let series_files = pvd_files(&out.join("series.pvd"));
+    for f in pvd_files(&out.join("times.pvd")) {
+        assert!(
+            series_files.contains(&f),
+            "{} is not a step file",
+            f.display()
+        );
+    }
+    // The boundaries play at the scan times.
+    assert_eq!(pvd_times("boundary.pvd"), scan_times);
+    // The ventricles' size from the tracked mesh is within 8% of the truth's at every time,
+    // and the report says which program, command and inputs made it.
+    let volumes = json["volumes"].as_array().unwrap();
+    assert_eq!(volumes.len(), times.len());
+    for v in volumes {
+        let (total, truth) = (v["total"].as_f64().unwrap(), v["truth"].as_f64().unwrap());
+        assert!(
+            (total - truth).abs() < 0.08 * truth,
+            "tracked {total}, truth {truth}"
+        );
+        let each: f64 = v["ventricles"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .sum();
+        assert!((each - total).abs() < 1e-9 * total);
+    }
+    let prov = &json["provenance"];
+    assert!(prov["version"].as_str().unwrap().starts_with("ventrack "));
+    assert_eq!(prov["inputs"].as_array().unwrap().len(), times.len() + 1);
+    assert!(prov["settings"]["warp"].is_object());
     // Output that exists is not overwritten without --force.
     let o = ventrack()
         .arg("run")
@@ -220,10 +258,14 @@ fn a_run_that_fails_part_way_keeps_what_it_did() {
         err.contains("time 2") && err.contains("image_t2.png"),
         "{err}"
     );
-    // Time 1 was finished and kept; the report says what failed.
-    assert!(out.join("time_001.vtu").exists());
+    // Time 1 was finished and kept (times.pvd lists its step file); the report says what
+    // failed.
+    let at_times = pvd_files(&out.join("times.pvd"));
+    assert_eq!(at_times.len(), 2);
+    assert!(at_times.iter().all(|f| f.exists()));
     assert!(out.join("boundary_001.vtp").exists());
-    assert!(!out.join("time_002.vtu").exists());
+    assert!(!out.join("boundary_002.vtp").exists());
+    assert_eq!(pvd_files(&out.join("boundary.pvd")).len(), 2);
     let series = pvd_files(&out.join("series.pvd"));
     assert!(series.len() >= 2 && series.iter().all(|f| f.exists()));
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();

@@ -227,8 +227,17 @@ fn run(py: Python<'_>, scenario: PathBuf, out: Option<PathBuf>, force: bool) -> 
     if let Some(o) = out {
         s.output = o;
     }
-    let r = crate::detached(py, || pipeline::run(&s, &RunOptions { force, quiet: true }))
-        .map_err(crate::py_err)?;
+    let r = crate::detached(py, || {
+        pipeline::run(
+            &s,
+            &RunOptions {
+                force,
+                quiet: true,
+                provenance: None,
+            },
+        )
+    })
+    .map_err(crate::py_err)?;
     Ok(serde_json::json!({
         "out": r.out,
         "dim": r.dim,

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Output folder (one subfolder per scenario).
-    #[arg(long, default_value = "ventrack-demo")]
+    #[arg(short, long, default_value = "ventrack-demo")]
     pub out: PathBuf,
     /// Overwrite an existing output folder.
     #[arg(long)]
@@ -58,13 +58,15 @@ pub fn run(args: Args) -> Result<()> {
     }
     let mut lines = Vec::new();
     for (sub, file) in runs {
-        let mut s = Scenario::load(&data.join("scenarios").join(file))?;
+        let scenario = data.join("scenarios").join(file);
+        let mut s = Scenario::load(&scenario)?;
         s.output = args.out.join(sub);
         let r = pipeline::run(
             &s,
             &RunOptions {
                 force: true,
                 quiet: args.quiet,
+                provenance: Some(super::run::provenance(&scenario, &s)?),
             },
         )?;
         lines.push(format!(

@@ -1,8 +1,9 @@
 //! `ventrack run SCENARIO.toml`: Algorithm 1 end to end over every time point of a scenario.
 
+use crate::io::record::Provenance;
 use crate::pipeline::{self, RunOptions, Scenario};
-use crate::Result;
-use std::path::PathBuf;
+use crate::{Error, Result};
+use std::path::{Path, PathBuf};
 
 /// Arguments of `ventrack run`.
 #[derive(Debug, clap::Args)]
@@ -10,7 +11,7 @@ pub struct Args {
     /// The scenario file (TOML; every field is described in the README).
     pub scenario: PathBuf,
     /// Output folder, instead of the scenario's `output`.
-    #[arg(long)]
+    #[arg(short, long)]
     pub out: Option<PathBuf>,
     /// Replace an existing output folder.
     #[arg(long)]
@@ -22,6 +23,7 @@ pub struct Args {
 
 /// Runs `ventrack run`.
 pub fn run(a: Args) -> Result<()> {
+    check_scenario_name(&a.scenario)?;
     let mut s = Scenario::load(&a.scenario)?;
     if let Some(o) = a.out {
         s.output = o;
@@ -31,6 +33,7 @@ pub fn run(a: Args) -> Result<()> {
         &RunOptions {
             force: a.force,
             quiet: a.quiet,
+            provenance: Some(provenance(&a.scenario, &s)?),
         },
     )?;
     if !a.quiet {
@@ -45,4 +48,33 @@ pub fn run(a: Args) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// The program, the command line, the scenario with every default filled in, and the scenario
+/// file's checksum (the output folder adds the scans').
+pub(crate) fn provenance(scenario_file: &Path, s: &Scenario) -> Result<Provenance> {
+    let settings = serde_json::to_value(s)
+        .map_err(|e| Error::Failed(format!("the resolved settings: {e}")))?;
+    Ok(Provenance {
+        version: format!("ventrack {}", env!("CARGO_PKG_VERSION")),
+        command_line: std::env::args().collect(),
+        settings,
+        inputs: vec![pipeline::checksum(scenario_file)?],
+    })
+}
+
+/// A scenario is a `.toml` file: anything else (an image given by mistake) is bad input,
+/// said before the file is read.
+fn check_scenario_name(path: &Path) -> Result<()> {
+    let toml = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
+    if toml {
+        return Ok(());
+    }
+    Err(Error::BadInput(format!(
+        "{}: expected a scenario .toml file (see the README's scenario section); to track \
+         images, list them in a scenario",
+        path.display()
+    )))
 }

@@ -44,7 +44,7 @@ pub use legacy::{
     read_legacy_vtk, read_legacy_vtk_any, read_legacy_vtk_surface, write_legacy_vtk,
     write_legacy_vtk_surface, LegacyData,
 };
-pub use nifti::write_nifti;
+pub use nifti::{world_frame_of, write_nifti, write_nifti_with, NiftiCopy, WorldFrame};
 pub use obj::{read_obj, write_obj};
 pub use png_tiff::{write_mask_png, write_png};
 pub use polyline_csv::{parse_polyline_csv, polyline_csv, read_polyline_csv, write_polyline_csv};
@@ -93,6 +93,10 @@ pub struct Fields {
     pub point: Vec<(String, Vec<f64>, usize)>,
     /// Cell arrays: name, values (flat), components per cell.
     pub cell: Vec<(String, Vec<f64>, usize)>,
+    /// Integer point arrays (written as `Int32`): name, values (flat), components per point.
+    pub point_int: Vec<(String, Vec<i32>, usize)>,
+    /// Integer cell arrays (written as `Int32`): name, values (flat), components per cell.
+    pub cell_int: Vec<(String, Vec<i32>, usize)>,
     /// The `TimeValue` field array, if the file is one step of a series.
     pub time: Option<f64>,
 }
@@ -107,6 +111,18 @@ impl Fields {
     /// Adds a cell array with `ncomp` components per cell.
     pub fn cell(mut self, name: &str, values: Vec<f64>, ncomp: usize) -> Self {
         self.cell.push((name.to_string(), values, ncomp));
+        self
+    }
+
+    /// Adds an integer point array (ids, labels, flags) with `ncomp` components per point.
+    pub fn point_int(mut self, name: &str, values: Vec<i32>, ncomp: usize) -> Self {
+        self.point_int.push((name.to_string(), values, ncomp));
+        self
+    }
+
+    /// Adds an integer cell array (labels, flags) with `ncomp` components per cell.
+    pub fn cell_int(mut self, name: &str, values: Vec<i32>, ncomp: usize) -> Self {
+        self.cell_int.push((name.to_string(), values, ncomp));
         self
     }
 

@@ -169,54 +169,71 @@ mod num_like {
 /// Writes a volume as NIfTI-1 (`.nii`, or gzip-compressed if the name ends in `.gz`), float32,
 /// with its geometry as the sform (and `sform_code` 2, aligned) so it re-reads identically.
 pub fn write_nifti(path: &Path, vol: &Volume) -> Result<()> {
-    let mut h = vec![0u8; 352];
-    let put_i32 =
-        |h: &mut Vec<u8>, at: usize, v: i32| h[at..at + 4].copy_from_slice(&v.to_le_bytes());
-    let put_i16 =
-        |h: &mut Vec<u8>, at: usize, v: i16| h[at..at + 2].copy_from_slice(&v.to_le_bytes());
-    let put_f32 =
-        |h: &mut Vec<u8>, at: usize, v: f32| h[at..at + 4].copy_from_slice(&v.to_le_bytes());
-    put_i32(&mut h, 0, 348);
-    let ndim = if vol.is_2d() { 2 } else { 3 };
-    let dims = [
-        ndim,
-        vol.dims[0] as i16,
-        vol.dims[1] as i16,
-        vol.dims[2] as i16,
-        1,
-        1,
-        1,
-        1,
-    ];
+    write_nifti_with(path, vol, &NiftiCopy::default())
+}
+
+/// The world frame a volume's coordinates are in: the file's own (see
+/// [`read_volume`](super::read_volume)).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum WorldFrame {
+    /// NIfTI's RAS+ (x toward the patient's right, y anterior, z superior), also used as is
+    /// for PNG, TIFF and VTK image data, which carry no anatomy.
+    #[default]
+    Ras,
+    /// DICOM's LPS (x toward the patient's left, y posterior, z superior).
+    Lps,
+}
+
+/// How [`write_nifti_with`] writes a copy for viewers (ITK-SNAP, FSLeyes, 3D Slicer).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NiftiCopy {
+    /// The frame of the volume's world coordinates: an LPS one is turned into RAS+, as NIfTI
+    /// requires (x and y negated).
+    pub frame: WorldFrame,
+    /// Store as unsigned 8-bit labels (masks) rather than float32.
+    pub labels: bool,
+    /// Write a single slice as a 3D volume of depth 1 (`dim[0] = 3`), as viewers expect.
+    pub one_slice_volume: bool,
+}
+
+/// The frame of the scan file or folder `path` as [`read_volume`](super::read_volume) reads
+/// it: LPS for DICOM (a `.dcm`, an extension-less DICOM file, or a folder holding them), the
+/// file's own (RAS+) otherwise.
+pub fn world_frame_of(path: &Path) -> WorldFrame {
+    let dicom = |p: &Path| {
+        let ext = super::volume::extension(p);
+        ext == "dcm" || (ext.is_empty() && super::volume::is_dicom_file(p))
+    };
+    let is_dicom = if path.is_dir() {
+        std::fs::read_dir(path).is_ok_and(|d| {
+            d.filter_map(|e| e.ok())
+                .any(|e| e.path().is_file() && dicom(&e.path()))
+        })
+    } else {
+        dicom(path)
+    };
+    if is_dicom {
+        WorldFrame::Lps
+    } else {
+        WorldFrame::Ras
+    }
+}
+
+/// [`write_nifti`] with options: the frame conversion, the voxel type and the depth of a
+/// single slice.
+pub fn write_nifti_with(path: &Path, vol: &Volume, opts: &NiftiCopy) -> Result<()> {
     if vol.dims.iter().any(|&d| d > i16::MAX as usize) {
         return Err(FormatError::NiftiTooLarge { max: i16::MAX }.in_file(path));
     }
-    for (a, &d) in dims.iter().enumerate() {
-        put_i16(&mut h, 40 + 2 * a, d);
-    }
-    put_i16(&mut h, 70, 16); // datatype FLOAT32
-    put_i16(&mut h, 72, 32); // bitpix
-    put_f32(&mut h, 76, 1.0); // pixdim[0] = qfac
-    for a in 0..3 {
-        put_f32(&mut h, 80 + 4 * a, vol.spacing[a] as f32);
-    }
-    put_f32(&mut h, 108, 352.0); // vox_offset
-    put_f32(&mut h, 112, 1.0); // scl_slope
-    h[123] = 2; // xyzt_units: mm
-    put_i16(&mut h, 252, 0); // qform_code
-    put_i16(&mut h, 254, 2); // sform_code: aligned
-    for r in 0..3 {
-        for c in 0..3 {
-            let v = vol.direction[(r, c)] * vol.spacing[c];
-            put_f32(&mut h, 280 + 16 * r + 4 * c, v as f32);
+    let mut body = nifti_header(vol, opts);
+    if opts.labels {
+        body.reserve(vol.len());
+        body.extend(vol.data.iter().map(|&v| v.clamp(0.0, 255.0).round() as u8));
+    } else {
+        body.reserve(4 * vol.len());
+        for v in &vol.data {
+            body.extend_from_slice(&v.to_le_bytes());
         }
-        put_f32(&mut h, 280 + 16 * r + 12, vol.origin[r] as f32);
-    }
-    h[344..348].copy_from_slice(b"n+1\0");
-    let mut body = h;
-    body.reserve(4 * vol.len());
-    for v in &vol.data {
-        body.extend_from_slice(&v.to_le_bytes());
     }
     let gz = path.to_string_lossy().to_ascii_lowercase().ends_with(".gz");
     write_atomic(path, |f| {
@@ -229,6 +246,62 @@ pub fn write_nifti(path: &Path, vol: &Volume) -> Result<()> {
             f.write_all(&body)
         }
     })
+}
+
+/// The 352 bytes before the voxels: header and an empty extension flag.
+fn nifti_header(vol: &Volume, opts: &NiftiCopy) -> Vec<u8> {
+    let mut h = vec![0u8; 352];
+    let put_i32 =
+        |h: &mut Vec<u8>, at: usize, v: i32| h[at..at + 4].copy_from_slice(&v.to_le_bytes());
+    let put_i16 =
+        |h: &mut Vec<u8>, at: usize, v: i16| h[at..at + 2].copy_from_slice(&v.to_le_bytes());
+    let put_f32 =
+        |h: &mut Vec<u8>, at: usize, v: f32| h[at..at + 4].copy_from_slice(&v.to_le_bytes());
+    put_i32(&mut h, 0, 348);
+    let ndim = if vol.is_2d() && !opts.one_slice_volume {
+        2
+    } else {
+        3
+    };
+    let dims = [
+        ndim,
+        vol.dims[0] as i16,
+        vol.dims[1] as i16,
+        vol.dims[2] as i16,
+        1,
+        1,
+        1,
+        1,
+    ];
+    for (a, &d) in dims.iter().enumerate() {
+        put_i16(&mut h, 40 + 2 * a, d);
+    }
+    let (datatype, bitpix) = if opts.labels { (2, 8) } else { (16, 32) }; // UINT8, FLOAT32
+    put_i16(&mut h, 70, datatype);
+    put_i16(&mut h, 72, bitpix);
+    put_f32(&mut h, 76, 1.0); // pixdim[0] = qfac
+    for a in 0..3 {
+        put_f32(&mut h, 80 + 4 * a, vol.spacing[a] as f32);
+    }
+    put_f32(&mut h, 108, 352.0); // vox_offset
+    put_f32(&mut h, 112, 1.0); // scl_slope
+    h[123] = 2; // xyzt_units: mm
+    put_i16(&mut h, 252, 0); // qform_code
+    put_i16(&mut h, 254, 2); // sform_code: aligned
+                             // LPS to RAS+: world x and y change sign.
+    let flip = |r: usize| match (opts.frame, r) {
+        (WorldFrame::Lps, 0 | 1) => -1.0,
+        _ => 1.0,
+    };
+    for r in 0..3 {
+        for c in 0..3 {
+            let v = flip(r) * vol.direction[(r, c)] * vol.spacing[c];
+            put_f32(&mut h, 280 + 16 * r + 4 * c, v as f32);
+        }
+        put_f32(&mut h, 280 + 16 * r + 12, (flip(r) * vol.origin[r]) as f32);
+    }
+    h[344..348].copy_from_slice(b"n+1\0");
+    h
 }
 
 #[cfg(test)]
@@ -256,6 +329,29 @@ mod tests {
             for ijk in [[0.0, 0.0, 0.0], [4.0, 3.0, 2.0], [1.0, 2.0, 0.5]] {
                 assert!((back.world(ijk) - v.world(ijk)).norm() < 1e-4);
             }
+        }
+    }
+
+    #[test]
+    fn an_lps_copy_is_ras_and_a_slice_is_a_one_slice_volume() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut v = Volume::filled([4, 3, 1], 1.0);
+        v.spacing = [0.5, 0.8, 2.0];
+        v.origin = [10.0, -20.0, 5.0];
+        let p = dir.path().join("m.nii.gz");
+        let copy = NiftiCopy {
+            frame: WorldFrame::Lps,
+            labels: true,
+            one_slice_volume: true,
+        };
+        write_nifti_with(&p, &v, &copy).unwrap();
+        let back = read_volume(&p, &VolumeReadOptions::default()).unwrap();
+        assert_eq!(back.dims, [4, 3, 1]);
+        assert_eq!(back.data, v.data);
+        for ijk in [[0.0, 0.0, 0.0], [3.0, 2.0, 0.0]] {
+            let (a, b) = (back.world(ijk), v.world(ijk));
+            assert!((a[0] + b[0]).abs() < 1e-5 && (a[1] + b[1]).abs() < 1e-5);
+            assert!((a[2] - b[2]).abs() < 1e-5);
         }
     }
 }

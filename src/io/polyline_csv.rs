@@ -1,4 +1,5 @@
-//! Closed 2D polylines as CSV: a header `loop,x,y`, then one row per point in loop order. Rows
+//! Closed 2D polylines as CSV: a header `loop,x,y` (or `id,loop,x,y`, as `ventrack boundary`
+//! writes, the `id` column ignored), then one row per point in loop order. Rows
 //! of one loop are consecutive and share the loop label (any integer); each loop is closed
 //! implicitly (the last point joins the first). Blank lines and lines starting with `#` are
 //! ignored. Outer boundaries run counter-clockwise and holes clockwise, as in
@@ -14,14 +15,17 @@ pub fn parse_polyline_csv(text: &str, path: &Path) -> Result<Surface<2>> {
     let mut loops: Vec<Vec<Point<2>>> = Vec::new();
     let mut labels: Vec<i64> = Vec::new();
     let mut header = false;
+    // Columns before `loop` (an `id` column) are skipped.
+    let mut skip = 0;
     for (i, line) in text.lines().enumerate() {
         let line = line.trim();
         if line.is_empty() || line.starts_with('#') {
             continue;
         }
-        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        let all: Vec<&str> = line.split(',').map(str::trim).collect();
         if !header {
-            if fields != ["loop", "x", "y"] {
+            skip = usize::from(all == ["id", "loop", "x", "y"]);
+            if all[skip..] != ["loop", "x", "y"] {
                 return Err(FormatError::CsvHeader {
                     line: i + 1,
                     found: line.to_string(),
@@ -31,13 +35,14 @@ pub fn parse_polyline_csv(text: &str, path: &Path) -> Result<Surface<2>> {
             header = true;
             continue;
         }
-        if fields.len() != 3 {
+        if all.len() != 3 + skip {
             return Err(FormatError::CsvFields {
                 line: i + 1,
-                found: fields.len(),
+                found: all.len(),
             }
             .in_file(path));
         }
+        let fields = &all[skip..];
         let label: i64 = fields[0].parse().map_err(|_| {
             FormatError::CsvLabel {
                 line: i + 1,

@@ -92,7 +92,7 @@ pub(super) fn extension(path: &Path) -> String {
 
 /// Whether `path` is a DICOM file: a `.dcm`, or a file without extension (as scanners often
 /// write them) that starts with the DICOM preamble and `DICM` magic. A `DICOMDIR` index is not.
-fn is_dicom_file(path: &Path) -> bool {
+pub(super) fn is_dicom_file(path: &Path) -> bool {
     match extension(path).as_str() {
         "dcm" => true,
         "" => {

@@ -273,14 +273,26 @@ mod tests {
         let p = dir.path().join("v.vti");
         write_vti(&p, &v, "image").unwrap();
         let text = std::fs::read_to_string(&p).unwrap();
+        // zlib-compressed by default: the block header [1 block, block size, last = 48 bytes,
+        // compressed size] as one base64 stream, the zlib block as another.
+        assert!(text.contains("compressor=\"vtkZLibDataCompressor\""));
         let start = text.find("format=\"binary\">").unwrap() + 16;
         let body = text[start..].trim_start();
         let end = body.find('<').unwrap();
-        let raw = base64::engine::general_purpose::STANDARD
-            .decode(body[..end].trim())
+        let body = body[..end].trim();
+        let engine = base64::engine::general_purpose::STANDARD;
+        let head = engine.decode(&body[..44]).unwrap();
+        let head: Vec<u64> = head
+            .chunks(8)
+            .map(|c| u64::from_le_bytes(c.try_into().unwrap()))
+            .collect();
+        assert_eq!((head[0], head[2]), (1, 48));
+        let zipped = engine.decode(&body[44..]).unwrap();
+        assert_eq!(head[3] as usize, zipped.len());
+        let mut raw = Vec::new();
+        std::io::Read::read_to_end(&mut flate2::read::ZlibDecoder::new(&zipped[..]), &mut raw)
             .unwrap();
-        assert_eq!(u64::from_le_bytes(raw[..8].try_into().unwrap()), 48);
-        let vals: Vec<f32> = raw[8..]
+        let vals: Vec<f32> = raw
             .chunks(4)
             .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
             .collect();

@@ -2,8 +2,8 @@
 
 use super::grid::{build_surface, SurfaceKind};
 use super::vtu::{
-    check_fields, header, read_xml, take_points, write_array, write_fields, write_points,
-    write_time, VtuOptions,
+    check_fields, header, read_xml, take_points, write_array, write_fields, write_int_fields,
+    write_points, write_time, VtuOptions,
 };
 use super::{write_atomic, AnySurface, Fields};
 use crate::geometry::{Dim, Dimension, Surface};
@@ -35,9 +35,11 @@ where
         )?;
         writeln!(w, "      <PointData>")?;
         write_fields(w, &fields.point, &opts)?;
+        write_int_fields(w, &fields.point_int, &opts)?;
         writeln!(w, "      </PointData>")?;
         writeln!(w, "      <CellData>")?;
         write_fields(w, &fields.cell, &opts)?;
+        write_int_fields(w, &fields.cell_int, &opts)?;
         writeln!(w, "      </CellData>")?;
         write_points(w, &surface.points, &opts)?;
         writeln!(w, "      <{block}>")?;

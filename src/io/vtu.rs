@@ -12,15 +12,21 @@ use std::io::Write;
 use std::path::Path;
 
 /// Options for writing VTK XML files.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy)]
 pub struct VtuOptions {
-    /// Compress every array with zlib (`compressor="vtkZLibDataCompressor"`): smaller files,
-    /// slower to write.
+    /// Compress every array with zlib (`compressor="vtkZLibDataCompressor"`), the default:
+    /// files several times smaller, written about as fast (the blocks compress in parallel).
     pub compress: bool,
 }
 
+impl Default for VtuOptions {
+    fn default() -> Self {
+        VtuOptions { compress: true }
+    }
+}
+
 /// Writes `mesh` with its `region` (cell) and `boundary_id` (point) arrays and any extra
-/// `fields` as an uncompressed VTU file. 2D points get z = 0.
+/// `fields` as a zlib-compressed VTU file. 2D points get z = 0.
 pub fn write_vtu<const D: usize>(path: &Path, mesh: &Mesh<D>, fields: &Fields) -> Result<()>
 where
     Dim<D>: Dimension<D>,
@@ -48,15 +54,27 @@ pub(crate) fn field_lengths(
     np: usize,
     nc: usize,
 ) -> std::result::Result<(), FormatError> {
-    for (kind, list, n) in [("point", &fields.point, np), ("cell", &fields.cell, nc)] {
-        for (name, v, ncomp) in list {
-            if *ncomp == 0 || v.len() != n * ncomp {
+    let floats = [("point", &fields.point, np), ("cell", &fields.cell, nc)];
+    let ints = [
+        ("point", &fields.point_int, np),
+        ("cell", &fields.cell_int, nc),
+    ];
+    let lists = floats
+        .iter()
+        .flat_map(|(k, l, n)| l.iter().map(move |(a, v, c)| (*k, a, v.len(), *c, *n)))
+        .chain(
+            ints.iter()
+                .flat_map(|(k, l, n)| l.iter().map(move |(a, v, c)| (*k, a, v.len(), *c, *n))),
+        );
+    for (kind, name, len, ncomp, n) in lists {
+        {
+            if ncomp == 0 || len != n * ncomp {
                 return Err(FormatError::FieldLength {
                     kind: kind.to_string(),
                     name: name.clone(),
-                    len: v.len(),
+                    len,
                     tuples: n,
-                    components: *ncomp,
+                    components: ncomp,
                 });
             }
         }
@@ -125,11 +143,13 @@ where
         .collect();
     write_array(w, "boundary_id", "Int32", 1, &bid, opts)?;
     write_fields(w, &fields.point, opts)?;
+    write_int_fields(w, &fields.point_int, opts)?;
     writeln!(w, "      </PointData>")?;
     writeln!(w, "      <CellData>")?;
     let reg: Vec<u8> = mesh.regions.iter().flat_map(|r| r.to_le_bytes()).collect();
     write_array(w, "region", "Int32", 1, &reg, opts)?;
     write_fields(w, &fields.cell, opts)?;
+    write_int_fields(w, &fields.cell_int, opts)?;
     writeln!(w, "      </CellData>")?;
     write_points(w, &mesh.points, opts)?;
     writeln!(w, "      <Cells>")?;
@@ -179,6 +199,19 @@ pub(crate) fn write_fields(
     for (name, v, ncomp) in list {
         let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
         write_array(w, name, "Float64", *ncomp, &bytes, opts)?;
+    }
+    Ok(())
+}
+
+/// Extra integer arrays as Int32.
+pub(crate) fn write_int_fields(
+    w: &mut dyn Write,
+    list: &[(String, Vec<i32>, usize)],
+    opts: &VtuOptions,
+) -> std::io::Result<()> {
+    for (name, v, ncomp) in list {
+        let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
+        write_array(w, name, "Int32", *ncomp, &bytes, opts)?;
     }
     Ok(())
 }
