@@ -69,6 +69,17 @@ pub enum ImageError {
         /// The seed `(i, j, k)`.
         seed: [usize; 3],
     },
+    /// A seeded component that reaches the image border: the ventricles leak into the air or
+    /// the crop cuts them (the mesh of the domain needs tissue around them).
+    #[error(
+        "seed {},{},{}: its component reaches the image border (check the threshold; in a crop, \
+         the ventricles must lie inside the image)",
+        .seed[0], .seed[1], .seed[2]
+    )]
+    SeedTouchesBorder {
+        /// The seed `(i, j, k)`.
+        seed: [usize; 3],
+    },
     /// No component stays off the image border.
     #[error(
         "every one of the {components} segmented components touches the image border: give --seed or check the threshold"

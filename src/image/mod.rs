@@ -22,7 +22,7 @@ pub use register::{
 };
 pub use segment::{
     brain_mask, close, components, dilate, erode, fill_holes, largest_component, mask_measure,
-    otsu, segment_ventricles, select_largest_inner, select_seeded, threshold, Components,
-    Connectivity, SegmentParams, Side,
+    otsu, segment_ventricles, segment_ventricles_split, select_largest_inner, select_seeded,
+    split_by_seeds, threshold, Components, Connectivity, SegmentParams, Segmentation, Side, Split,
 };
 pub use volume::Volume;

@@ -395,6 +395,248 @@ pub fn segment_ventricles(vol: &Volume, p: &SegmentParams) -> Result<(Volume, f6
     Ok((out, t))
 }
 
+/// A connected region that held several seeds, split between them along its thinnest neck.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Split {
+    /// The seeds that fell in the region, in the order given.
+    pub seeds: Vec<[usize; 3]>,
+    /// The width of the neck where the parts met (twice the distance to the background at the
+    /// pass point of the watershed), world units.
+    pub neck: f64,
+    /// A voxel of the neck.
+    pub at: [usize; 3],
+    /// Voxels taken out of the mask to separate the parts.
+    pub removed: usize,
+}
+
+/// A component that the denoising filter made of several parts of the unfiltered threshold
+/// mask (a septum thinner than the filter).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Merged {
+    /// A voxel of the component.
+    pub at: [usize; 3],
+    /// Parts of the unfiltered mask it holds (each at least 2% of it).
+    pub parts: usize,
+}
+
+/// What [`segment_ventricles_split`] made: the mask, the threshold, the splits it made
+/// between seeds, and the components the filter merged.
+#[derive(Debug, Clone)]
+pub struct Segmentation {
+    /// The ventricle mask.
+    pub mask: Volume,
+    /// The threshold used.
+    pub threshold: f64,
+    /// The regions split between their seeds.
+    pub splits: Vec<Split>,
+    /// The components the filter merged from separate parts.
+    pub merged: Vec<Merged>,
+}
+
+/// The voxel `(i, j, k)` of flat index `p`.
+fn ijk(dims: [usize; 3], p: usize) -> [usize; 3] {
+    [
+        p % dims[0],
+        (p / dims[0]) % dims[1],
+        p / (dims[0] * dims[1]),
+    ]
+}
+
+/// The flat indices of the neighbours of `p` by `offsets`, inside the grid.
+fn neighbours(
+    dims: [usize; 3],
+    p: usize,
+    offsets: &[[isize; 3]],
+) -> impl Iterator<Item = usize> + '_ {
+    let c = ijk(dims, p);
+    offsets.iter().filter_map(move |o| {
+        let q: Vec<isize> = (0..3).map(|a| c[a] as isize + o[a]).collect();
+        let inside = (0..3).all(|a| q[a] >= 0 && q[a] < dims[a] as isize);
+        inside.then(|| q[0] as usize + dims[0] * (q[1] as usize + dims[1] * q[2] as usize))
+    })
+}
+
+/// A voxel in the watershed's queue: the highest distance to the background first.
+#[derive(PartialEq)]
+struct Queued(f64, usize);
+impl Eq for Queued {}
+impl PartialOrd for Queued {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Queued {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&o.0).then(o.1.cmp(&self.1))
+    }
+}
+
+/// The components of `mask` holding the seeds; a component with several seeds is split
+/// between them by a seeded watershed on the distance to the background (the parts meet at
+/// the thinnest neck), and the voxels of the higher-numbered part that touch a lower-numbered
+/// one are taken out, so that no two parts touch even by a corner. A seed outside the grid, or
+/// outside the mask, or whose component reaches the image border, is bad input.
+pub fn split_by_seeds(
+    mask: &Volume,
+    conn: Connectivity,
+    seeds: &[[usize; 3]],
+) -> Result<(Volume, Vec<Split>)> {
+    let comps = components(mask, conn);
+    let mut label = vec![0u32; mask.len()];
+    let mut heap = std::collections::BinaryHeap::new();
+    let inside: Vec<bool> = mask.data.iter().map(|&v| v <= 0.0).collect();
+    let dist = super::distance_transform_edt(&inside, mask.dims, mask.spacing);
+    let mut by_comp: Vec<Vec<usize>> = vec![Vec::new(); comps.sizes.len() + 1];
+    for (n, s) in seeds.iter().enumerate() {
+        if s[0] >= mask.dims[0] || s[1] >= mask.dims[1] || s[2] >= mask.dims[2] {
+            let e = ImageError::SeedOutside {
+                seed: *s,
+                dims: mask.dims,
+            };
+            return Err(e.into());
+        }
+        let p = mask.index(s[0], s[1], s[2]);
+        let l = comps.labels[p];
+        if l == 0 {
+            return Err(ImageError::SeedNotInside { seed: *s }.into());
+        }
+        if comps.touches_border[l as usize - 1] {
+            return Err(ImageError::SeedTouchesBorder { seed: *s }.into());
+        }
+        if label[p] == 0 {
+            label[p] = n as u32 + 1;
+            by_comp[l as usize].push(n);
+            heap.push(Queued(dist[p], p));
+        }
+    }
+    let offsets = conn.offsets(mask.is_2d());
+    // The flood from the seeds, highest distance first; the pass point of each component is
+    // the highest place where two parts meet.
+    let mut pass: Vec<Option<(f64, usize)>> = vec![None; comps.sizes.len() + 1];
+    while let Some(Queued(d, p)) = heap.pop() {
+        for q in neighbours(mask.dims, p, &offsets) {
+            if comps.labels[q] == 0 {
+                continue;
+            }
+            if label[q] == 0 {
+                label[q] = label[p];
+                heap.push(Queued(dist[q], q));
+            } else if label[q] != label[p] {
+                let c = comps.labels[p] as usize;
+                let level = d.min(dist[q]);
+                if pass[c].is_none_or(|(best, _)| level > best) {
+                    pass[c] = Some((level, p));
+                }
+            }
+        }
+    }
+    let is_seed: Vec<bool> = {
+        let mut v = vec![false; mask.len()];
+        seeds
+            .iter()
+            .for_each(|s| v[mask.index(s[0], s[1], s[2])] = true);
+        v
+    };
+    let full = Connectivity::Full.offsets(mask.is_2d());
+    let cut: Vec<usize> = (0..mask.len())
+        .filter(|&p| label[p] != 0 && !is_seed[p])
+        .filter(|&p| neighbours(mask.dims, p, &full).any(|q| label[q] != 0 && label[q] < label[p]))
+        .collect();
+    let mut removed = vec![0usize; comps.sizes.len() + 1];
+    for &p in &cut {
+        removed[comps.labels[p] as usize] += 1;
+        label[p] = 0;
+    }
+    let out = mask.with_data(label.iter().map(|&l| f32::from(u8::from(l != 0))).collect());
+    // Fragments the cut left without a seed are not ventricles.
+    let parts = components(&out, conn);
+    let kept: Vec<[usize; 3]> = seeds.to_vec();
+    let out = select_seeded(&out, &parts, &kept)?;
+    let splits = (1..by_comp.len())
+        .filter(|&c| by_comp[c].len() > 1)
+        .map(|c| {
+            let (level, at) = pass[c].unwrap_or((0.0, 0));
+            Split {
+                seeds: by_comp[c].iter().map(|&n| seeds[n]).collect(),
+                neck: 2.0 * level,
+                at: ijk(mask.dims, at),
+                removed: removed[c],
+            }
+        })
+        .collect();
+    Ok((out, splits))
+}
+
+/// The components of `out` that hold several parts (each at least 2% of the component, and 4
+/// voxels) of the mask `raw`.
+fn merged_parts(out: &Volume, raw: &Volume, conn: Connectivity) -> Vec<Merged> {
+    let (a, b) = (components(out, conn), components(raw, conn));
+    let mut overlap: std::collections::BTreeMap<(u32, u32), usize> = Default::default();
+    for (&la, &lb) in a.labels.iter().zip(&b.labels) {
+        if la != 0 && lb != 0 {
+            *overlap.entry((la, lb)).or_default() += 1;
+        }
+    }
+    let mut parts = vec![0usize; a.sizes.len() + 1];
+    for (&(la, _), &n) in &overlap {
+        if n >= 4 && n * 50 >= a.sizes[la as usize - 1] {
+            parts[la as usize] += 1;
+        }
+    }
+    (1..parts.len())
+        .filter(|&l| parts[l] > 1)
+        .map(|l| {
+            let p = a.labels.iter().position(|&x| x == l as u32).unwrap_or(0);
+            Merged {
+                at: ijk(out.dims, p),
+                parts: parts[l],
+            }
+        })
+        .collect()
+}
+
+/// [`segment_ventricles`] with the seeds as components: two seeds in one connected region
+/// split it along its thinnest neck ([`split_by_seeds`]), and a seeded component that reaches
+/// the image border is refused. Also says which components the filter merged from separate
+/// parts of the unfiltered threshold mask.
+pub fn segment_ventricles_split(vol: &Volume, p: &SegmentParams) -> Result<Segmentation> {
+    if p.seeds.is_empty() {
+        let (mask, threshold) = segment_ventricles(vol, p)?;
+        let merged = merged_by_filter(vol, &mask, threshold, p);
+        return Ok(Segmentation {
+            mask,
+            threshold,
+            splits: Vec::new(),
+            merged,
+        });
+    }
+    let filtered = match p.filter {
+        Some(k) if k != 1 => mean_filter(vol, k)?,
+        _ => vol.clone(),
+    };
+    let t = match p.threshold {
+        Some(t) => t,
+        None => otsu(&filtered)?,
+    };
+    let m = threshold(&filtered, t, p.side)?;
+    let (mask, splits) = split_by_seeds(&m, p.connectivity, &p.seeds)?;
+    let merged = merged_by_filter(vol, &mask, t, p);
+    Ok(Segmentation {
+        mask,
+        threshold: t,
+        splits,
+        merged,
+    })
+}
+
+/// The components of `mask` that the filter of `p` merged from parts of the unfiltered mask.
+fn merged_by_filter(vol: &Volume, mask: &Volume, t: f64, p: &SegmentParams) -> Vec<Merged> {
+    match (p.filter, threshold(vol, t, p.side)) {
+        (Some(k), Ok(raw)) if k > 1 => merged_parts(mask, &raw, p.connectivity),
+        _ => Vec::new(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -511,6 +753,81 @@ mod tests {
         // The disc of radius 20 voxels = 10 mm: area close to pi r^2.
         let area = std::f64::consts::PI * 100.0;
         assert!((mask_measure(&b) - area).abs() / area < 0.03);
+    }
+
+    /// Two discs of radius 8 joined by a bar `w` voxels thick.
+    fn dumbbell(w: usize) -> Volume {
+        let mut m = Volume::filled([48, 32, 1], 0.0);
+        for j in 0..32 {
+            for i in 0..48 {
+                let d = |cx: f64| ((i as f64 - cx).powi(2) + (j as f64 - 16.0).powi(2)).sqrt();
+                let bar = (14..34).contains(&i) && j >= 16 - w / 2 && j < 16 - w / 2 + w;
+                m.set(
+                    i,
+                    j,
+                    0,
+                    f32::from(u8::from(d(12.0) < 8.0 || d(36.0) < 8.0 || bar)),
+                );
+            }
+        }
+        m
+    }
+
+    #[test]
+    fn two_seeds_in_one_region_split_it_at_the_neck() {
+        let m = dumbbell(3);
+        assert_eq!(components(&m, Connectivity::Face).sizes.len(), 1);
+        let (out, splits) =
+            split_by_seeds(&m, Connectivity::Face, &[[12, 16, 0], [36, 16, 0]]).unwrap();
+        let c = components(&out, Connectivity::Full);
+        assert_eq!(c.sizes.len(), 2, "the parts still touch");
+        assert_eq!(splits.len(), 1);
+        // The neck is the bar (3 voxels thick), met between the discs.
+        let s = &splits[0];
+        assert!(s.neck >= 2.0 && s.neck <= 4.0, "{}", s.neck);
+        assert!((18..=30).contains(&s.at[0]), "{:?}", s.at);
+        assert!(s.removed >= 3 && s.removed <= 9, "{}", s.removed);
+        // Each part is one disc and half the bar, roughly equal.
+        assert!(c.sizes[0].abs_diff(c.sizes[1]) <= 10, "{:?}", c.sizes);
+        // One seed: the region is kept whole.
+        let (one, none) = split_by_seeds(&m, Connectivity::Face, &[[12, 16, 0]]).unwrap();
+        assert!(none.is_empty());
+        assert_eq!(one.data, m.data);
+        // A seed in the background, or in a region that reaches the border, is refused.
+        assert!(split_by_seeds(&m, Connectivity::Face, &[[1, 1, 0]]).is_err());
+        let mut b = m.clone();
+        b.set(0, 16, 0, 1.0);
+        (1..4).for_each(|i| b.set(i, 16, 0, 1.0));
+        let e = split_by_seeds(&b, Connectivity::Face, &[[12, 16, 0]]).unwrap_err();
+        assert!(e.to_string().contains("border"), "{e}");
+    }
+
+    #[test]
+    fn a_filter_that_bridges_a_septum_is_said() {
+        // Two bars one voxel apart: a 3x3 mean filter merges them at this threshold.
+        let mut v = Volume::filled([24, 20, 1], 100.0);
+        for j in 4..16 {
+            for i in (4..10).chain(11..17) {
+                v.set(i, j, 0, 0.0);
+            }
+        }
+        let p = SegmentParams {
+            filter: Some(3),
+            threshold: Some(50.0),
+            ..SegmentParams::default()
+        };
+        let s = segment_ventricles_split(&v, &p).unwrap();
+        assert_eq!(s.merged.len(), 1);
+        assert_eq!(s.merged[0].parts, 2);
+        // Seeds in both bars split them again.
+        let seeded = SegmentParams {
+            seeds: vec![[6, 10, 0], [14, 10, 0]],
+            ..p
+        };
+        let s = segment_ventricles_split(&v, &seeded).unwrap();
+        assert_eq!(s.splits.len(), 1);
+        assert!(s.merged.is_empty());
+        assert_eq!(components(&s.mask, Connectivity::Full).sizes.len(), 2);
     }
 
     #[test]

@@ -73,6 +73,24 @@ pub struct TimeRow {
     pub truth: Option<TruthDistance>,
     /// What the registration did.
     pub registration: Option<String>,
+    /// The mesh generation at this time: 0 for the initial mesh, one more at every remesh.
+    pub generation: usize,
+    /// The ventricle components at this time, with their identity over time.
+    pub components: Vec<ComponentRow>,
+}
+
+/// One ventricle component at one time.
+#[derive(Debug, Clone, Serialize)]
+pub struct ComponentRow {
+    /// Its id, kept from scan to scan by overlap (a new id where a part appears or splits off).
+    pub id: u32,
+    /// The ids of the previous time's components it overlaps (empty at the first time, and
+    /// for a part that appeared).
+    pub parents: Vec<u32>,
+    /// Its area or volume in the level set the mesh follows.
+    pub level_set: f64,
+    /// Its area or volume inside the tracked mesh boundary.
+    pub mesh: Option<f64>,
 }
 
 /// The tracked ventricle boundary against the true one.

@@ -70,6 +70,8 @@ pub struct BoundaryConfig {
     pub tolerance: f64,
     /// Correspondence: bound on the change of the extremes of the relative vertex spacing.
     pub max_spacing_ratio: f64,
+    /// At a topology event: remesh ("adapt") or keep the first scan's topology ("preserve").
+    pub topology: crate::levelset::Topology,
 }
 
 impl Default for BoundaryConfig {
@@ -85,6 +87,7 @@ impl Default for BoundaryConfig {
             patience: crate::levelset::EvolveParams::default().patience,
             tolerance: carry.tolerance,
             max_spacing_ratio: carry.max_spacing_ratio,
+            topology: crate::levelset::Topology::default(),
         }
     }
 }

@@ -110,11 +110,13 @@ pub enum TrackError {
     },
     /// An initial mesh that merges or splits the segmentation's thin parts.
     #[error(
-        "time 0: the initial mesh's boundary has {mesh} components but the segmentation's has \
+        "time {time}: the {} mesh's boundary has {mesh} components but the segmentation's has \
          {segmentation}: the mesh does not resolve the thin parts of the segmentation; use a \
-         smaller [mesh] size"
+         smaller [mesh] size", if *.time == 0 { "initial" } else { "new" }
     )]
     UnresolvedComponents {
+        /// The time meshed (0 for the initial mesh, later for a remesh).
+        time: usize,
         /// Boundary components of the mesh.
         mesh: usize,
         /// Boundary components of the segmentation.
@@ -126,7 +128,7 @@ pub enum TrackError {
         /// The mesh vertex.
         vertex: u32,
     },
-    /// The input of a later time is at fault (a component appeared or vanished).
+    /// The input of a time is at fault (its segmentation, a seed, a component on the border).
     #[error("time {time}: {source}")]
     AtTime {
         /// The time's index.

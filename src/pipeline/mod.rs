@@ -13,6 +13,7 @@
 
 mod config;
 mod error;
+mod events;
 mod folder;
 mod initial;
 mod prepare;

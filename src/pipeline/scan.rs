@@ -5,9 +5,10 @@
 
 use std::marker::PhantomData;
 
+use super::events;
 use super::{BoundaryMethod, Outer, Sink, TrackConfig, TrackError};
 use crate::image::{self, Connectivity, SegmentParams, Side, Volume};
-use crate::levelset::{self, EvolveParams};
+use crate::levelset::{self, EvolveParams, Topology};
 use crate::{Error, Result};
 
 /// One scan of a `D`-dimensional run: an image at a time, how to segment it, and its true
@@ -105,20 +106,23 @@ pub struct Evolution {
     pub best: usize,
 }
 
-/// Registers, segments and computes the level sets of every scan in order.
+/// Registers, segments and computes the level sets of every scan in order, up to the first
+/// scan that fails: the scans before it, and its error naming the scan and the time.
 pub fn segment_all<const D: usize>(
     scans: &[Scan<D>],
     config: &TrackConfig,
     sink: &mut dyn Sink<D>,
-) -> Result<Vec<Segmented>> {
+) -> (Vec<Segmented>, Option<Error>) {
     let mut out: Vec<Segmented> = Vec::with_capacity(scans.len());
     for (t, scan) in scans.iter().enumerate() {
-        let image = register(scans, t, config, sink)?;
-        let s =
-            segment_one(scan, image, t, &out, config, sink).map_err(|e| e.in_file(&scan.name))?;
-        out.push(s);
+        let s = register(scans, t, config, sink)
+            .and_then(|image| segment_one(scan, image, t, &out, config, sink));
+        match s {
+            Ok(s) => out.push(s),
+            Err(e) => return (out, Some(super::track::at_time(e, t, &scan.name))),
+        }
     }
-    Ok(out)
+    (out, None)
 }
 
 /// Scan `t`'s image, rigidly registered to the first scan when the configuration asks.
@@ -156,12 +160,23 @@ fn segment_one<const D: usize>(
     sink: &mut dyn Sink<D>,
 ) -> Result<Segmented> {
     sink.stage(&format!("segmenting {}", scan.name));
-    let (ventricles, threshold) = image::segment_ventricles(&img, &scan.segmentation)?;
+    let seg = image::segment_ventricles_split(&img, &scan.segmentation)?;
+    super::events::note_segmentation(t, scan, &seg, sink);
+    let preserve = config.boundary.topology == Topology::Preserve;
+    let (ventricles, threshold) = match before.last() {
+        Some(prev) if preserve => (
+            events::preserved(t, scan, prev, &seg.mask, sink),
+            seg.threshold,
+        ),
+        _ => (seg.mask, seg.threshold),
+    };
     let outer = outer_mask(scan, &img, before.first(), config)?;
     let seg_phi = levelset::signed_distance(&ventricles).ok_or(TrackError::EmptySegmentation)?;
     let psi = levelset::signed_distance(&outer).ok_or(TrackError::EmptyOuter)?;
     let (phi, evolution) = match (config.boundary.method, before.last()) {
-        (BoundaryMethod::LevelSet, Some(prev)) => evolve(scan, t, prev, &seg_phi, config, sink)?,
+        (BoundaryMethod::LevelSet, Some(prev)) if !preserve => {
+            evolve(scan, t, prev, &seg_phi, config, sink)?
+        }
         _ => (seg_phi, None),
     };
     let domain = psi.with_data(

@@ -31,6 +31,8 @@ pub struct Step<'a, const D: usize> {
     pub improved: &'a Mesh<D>,
     /// The initial mesh's points (displacements are measured from them).
     pub initial_points: &'a [Point<D>],
+    /// The mesh generation (0 for the initial mesh, one more at every remesh).
+    pub generation: usize,
 }
 
 /// A later scan time reached.
@@ -45,10 +47,13 @@ pub struct Reached<'a, const D: usize> {
     pub initial_points: &'a [Point<D>],
     /// The tracked boundary at this time.
     pub boundary: &'a Surface<D>,
-    /// The tracked boundary at the previous time (same points, same order).
+    /// The tracked boundary at the previous time (same points, same order; after a remesh,
+    /// the nearest points of the previous boundary).
     pub previous: &'a Surface<D>,
     /// How far each boundary point moved since the previous time (world units).
     pub movement: &'a [f64],
+    /// The mesh generation (0 for the initial mesh, one more at every remesh).
+    pub generation: usize,
 }
 
 /// Receives a tracking run's results as they are made; an error stops the run.

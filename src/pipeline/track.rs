@@ -4,32 +4,42 @@
 //! Data flow: scans -> (registration) -> denoise and segment -> level sets -> initial mesh of
 //! the first time -> its boundary vertices carried to every later zero level set (one-to-one
 //! correspondence) -> FEMWARP with the step control to each later time, the improvement after
-//! every accepted step.
+//! every accepted step. At a topology event (a ventricle component splits, merges, vanishes
+//! or appears between two times, or the boundary cannot be carried for a geometric reason such
+//! as fold-over) the domain is remeshed from the current time's level set by the same mesher
+//! and what is tracked is transferred ([`crate::adapt::remesh`]); the run goes on with the
+//! next mesh generation.
 
 use std::cell::RefCell;
 
+use super::events::{identities, Identity};
 use super::initial::{InitialMesh, Mesher};
 use super::scan::{level_set_measure, segment_all};
 use super::sink::{Reached, Sink, Start, Step};
 use super::truth::truth_distance;
 use super::{Scan, Segmented, TrackConfig, TrackError};
-use crate::boundary::{self, Carried, CarryParams};
+use crate::adapt::remesh::{self, Tracked};
+use crate::boundary::{self, BoundaryError, Carried, CarryParams};
 use crate::geometry::{Dim, Dimension, Mesh, Point, Surface};
-use crate::image;
+use crate::image::{self, Connectivity};
 use crate::io::record::{Record, StepRow, TimeRow};
-use crate::levelset::{self, Contour};
+use crate::levelset::{self, Contour, Topology};
 use crate::quality::{ImproveReport, QualityStats, StepRecord};
 use crate::warp::{self, Partition, StepInfo, WarpOptions};
 use crate::{Error, Result};
 
 /// What a tracking run made: the mesh and the tracked boundary at every scan time, and the
-/// record of the run (times, steps, quality).
+/// record of the run (times, steps, quality, and per time the mesh generation and the
+/// ventricle components with their ids and areas or volumes).
 #[derive(Debug, Clone)]
 pub struct Tracking<const D: usize> {
     /// The mesh at each scan time (the first is the initial mesh).
     pub meshes: Vec<Mesh<D>>,
-    /// The tracked boundary at each scan time: the same points in the same order.
+    /// The tracked boundary at each scan time: the same points in the same order within one
+    /// mesh generation.
     pub boundaries: Vec<Surface<D>>,
+    /// The mesh generation at each scan time (one more after every remesh).
+    pub generations: Vec<usize>,
     /// The times, the steps and their quality.
     pub record: Record,
 }
@@ -46,8 +56,17 @@ where
     Dim<D>: Dimension<D> + Contour<D> + Mesher<D>,
 {
     check_scans(scans)?;
-    let segmented = segment_all(scans, config, sink)?;
-    sink.scans(scans, &segmented)?;
+    let (segmented, seg_error) = segment_all(scans, config, sink);
+    if segmented.is_empty() {
+        if let Some(e) = seg_error {
+            return Err(e);
+        }
+    }
+    sink.scans(&scans[..segmented.len()], &segmented)?;
+    let conn = match config.boundary.topology {
+        Topology::Adapt => Connectivity::Face,
+        Topology::Preserve => Connectivity::Full,
+    };
     let mut run = Run {
         scans,
         segmented: &segmented,
@@ -64,8 +83,11 @@ where
         },
         meshes: Vec::new(),
         boundaries: Vec::new(),
+        generations: Vec::new(),
+        identities: identities(&segmented, conn),
     };
-    let result = run.all_times(sink);
+    // A scan that could not be segmented ends the run after the times before it.
+    let result = run.all_times(sink).and(seg_error.map_or(Ok(()), Err));
     if let Err(e) = &result {
         run.record.failure = Some(e.to_string());
         sink.note(&format!("failed: {e}"));
@@ -75,6 +97,7 @@ where
     Ok(Tracking {
         meshes: run.meshes,
         boundaries: run.boundaries,
+        generations: run.generations,
         record: run.record,
     })
 }
@@ -111,6 +134,9 @@ struct Run<'a, const D: usize> {
     record: Record,
     meshes: Vec<Mesh<D>>,
     boundaries: Vec<Surface<D>>,
+    generations: Vec<usize>,
+    /// The ventricle components of every segmented time, with their ids.
+    identities: Vec<Identity>,
 }
 
 /// What is carried from one time to the next.
@@ -119,6 +145,10 @@ struct Current<const D: usize> {
     part: Partition,
     /// The surface point of every prescribed mesh vertex.
     surface_of: Vec<u32>,
+    /// The mesh vertex of every surface point.
+    vertex_of: Vec<u32>,
+    /// The mesh generation: 0 for the initial mesh, one more at every remesh.
+    generation: usize,
     initial_points: Vec<Point<D>>,
     boundary: Surface<D>,
     steps: usize,
@@ -130,7 +160,7 @@ where
 {
     fn all_times(&mut self, sink: &mut dyn Sink<D>) -> Result<()> {
         let mut now = self.start(sink)?;
-        for t in 1..self.scans.len() {
+        for t in 1..self.segmented.len() {
             self.reach(t, &mut now, sink)?;
         }
         Ok(())
@@ -140,7 +170,7 @@ where
     fn start(&mut self, sink: &mut dyn Sink<D>) -> Result<Current<D>> {
         sink.stage("initial mesh");
         let (scan, t0) = (&self.scans[0], &self.segmented[0]);
-        let init = initial_mesh::<D>(self.config, scan, t0)?;
+        let init = initial_mesh::<D>(self.config, scan, t0, 0)?;
         sink.note(&init.note);
         self.record.initial_mesh = init.note.clone();
         let stats = QualityStats::of(&init.mesh);
@@ -157,19 +187,32 @@ where
         };
         self.record.times.push(TimeRow {
             truth,
-            ..self.time_row(0, &now.mesh, stats, None, None)
+            ..self.time_row(0, &now, stats, None, None)
         });
+        self.note_components(0, sink);
         self.meshes.push(now.mesh.clone());
         self.boundaries.push(now.boundary.clone());
+        self.generations.push(0);
         sink.record(&self.record)?;
         Ok(now)
     }
 
-    /// Carries the boundary to time `t` and warps the mesh there.
+    /// Reaches time `t`: carries the boundary there and warps the mesh, or remeshes at a
+    /// topology event.
     fn reach(&mut self, t: usize, now: &mut Current<D>, sink: &mut dyn Sink<D>) -> Result<()> {
-        let (scan, d) = (&self.scans[t], &self.segmented[t]);
+        let events = self.identities[t].events(&self.identities[t - 1]);
+        if !events.is_empty() {
+            let why = format!("the ventricles' topology changed: {}", events.join("; "));
+            return self.remesh(t, now, &why, sink);
+        }
         sink.stage(&format!("correspondence to time {t}"));
-        let c = self.carry(t, &now.boundary)?;
+        let c = match self.carry(t, &now.boundary) {
+            Ok(c) => c,
+            Err(Error::Boundary(b)) if is_event(&b) => {
+                return self.remesh(t, now, &b.to_string(), sink)
+            }
+            Err(e) => return Err(at_time(e, t, &self.scans[t].name)),
+        };
         sink.note(&format!(
             "time {t}: {} boundary vertices carried, largest residual {:.4} voxels, spacing \
              ratio {:.3}, largest movement {:.3}",
@@ -191,10 +234,104 @@ where
         let last_deformed = rows.last().map(|r| r.deformed.clone());
         self.record.steps.extend(rows);
         now.steps += n_rows;
-        result.map_err(|e| failed_at(e, t, &scan.name))?;
+        result.map_err(|e| failed_at(e, t, &self.scans[t].name))?;
+        let previous = std::mem::replace(&mut now.boundary, c.surface);
+        let reached = Arrival {
+            previous: &previous,
+            movement: &c.movement,
+            carried: Some((c.max_residual, c.spacing_ratio)),
+            steps: n_rows,
+            deformed: last_deformed,
+        };
+        self.arrive(t, now, reached, sink)
+    }
+
+    /// Remeshes the domain at time `t` from its level set (the initial mesher), transfers
+    /// the first-scan positions to the new mesh, and hands it over as one step and as the
+    /// mesh of time `t`.
+    fn remesh(
+        &mut self,
+        t: usize,
+        now: &mut Current<D>,
+        why: &str,
+        sink: &mut dyn Sink<D>,
+    ) -> Result<()> {
+        let (scan, d) = (&self.scans[t], &self.segmented[t]);
+        sink.stage(&format!("remesh at time {t}"));
+        let init =
+            initial_mesh::<D>(self.config, scan, d, t).map_err(|e| at_time(e, t, &scan.name))?;
+        let old = Tracked {
+            mesh: &now.mesh,
+            initial_points: &now.initial_points,
+            boundary: &now.boundary,
+            vertex_of: &now.vertex_of,
+        };
+        let tr = remesh::transfer(&old, &init.mesh, &init.surface, &init.vertex_of)?;
+        let note = init.note.clone();
+        let raw = init.mesh.clone();
+        let mut next = current(init)?;
+        let improved = self.config.improve.improver().improve(&mut next.mesh)?;
+        next.generation = now.generation + 1;
+        next.steps = now.steps + 1;
+        next.initial_points = tr.initial_points;
+        sink.note(&format!(
+            "time {t}: topology event ({why}); remeshed the domain from this time's level set \
+             (mesh generation {}): {note}; first-scan positions transferred ({} vertices \
+             located in the old mesh, the boundary and {} others along the old boundary; \
+             farthest new boundary point {:.3} from the old boundary)",
+            next.generation,
+            tr.located,
+            next.mesh.n_points() - tr.located - next.vertex_of.len(),
+            tr.largest_gap
+        ));
+        let previous = Surface {
+            points: tr.previous,
+            facets: next.boundary.facets.clone(),
+        };
+        let movement: Vec<f64> = previous
+            .points
+            .iter()
+            .zip(&next.boundary.points)
+            .map(|(a, b)| (a - b).norm())
+            .collect();
+        let step = Step {
+            number: next.steps,
+            time: scan.time,
+            deformed: &raw,
+            improved: &next.mesh,
+            initial_points: &next.initial_points,
+            generation: next.generation,
+        };
+        sink.step(&step)?;
+        let quality = (QualityStats::of(&raw), QualityStats::of(&next.mesh));
+        let row = remesh_row([next.steps, t], scan.time, quality, improved);
+        self.record.steps.push(row);
+        *now = next;
+        let reached = Arrival {
+            previous: &previous,
+            movement: &movement,
+            carried: None,
+            steps: 1,
+            deformed: None,
+        };
+        self.arrive(t, now, reached, sink)
+    }
+
+    /// Time `t` reached with the mesh and boundary of `now`: hands them to the sink and
+    /// records the time.
+    fn arrive(
+        &mut self,
+        t: usize,
+        now: &Current<D>,
+        a: Arrival<'_, D>,
+        sink: &mut dyn Sink<D>,
+    ) -> Result<()> {
+        let (scan, d) = (&self.scans[t], &self.segmented[t]);
         let stats = QualityStats::of(&now.mesh);
         sink.note(&format!(
-            "time {t}: reached in {n_rows} steps; inverse mean ratio {}",
+            "time {t}: reached in {} steps (mesh generation {}); inverse mean ratio {}",
+            a.steps,
+            now.generation,
             stats.table_row()
         ));
         sink.time(&Reached {
@@ -202,35 +339,57 @@ where
             time: scan.time,
             mesh: &now.mesh,
             initial_points: &now.initial_points,
-            boundary: &c.surface,
-            previous: &now.boundary,
-            movement: &c.movement,
+            boundary: &now.boundary,
+            previous: a.previous,
+            movement: a.movement,
+            generation: now.generation,
         })?;
         let truth = match &scan.truth {
-            Some(m) => truth_distance(&c.surface, d, m)?,
+            Some(m) => truth_distance(&now.boundary, d, m)?,
             None => None,
         };
+        let iterations = d.evolution.map(|e| e.iterations);
         self.record.times.push(TimeRow {
-            carried_max_residual_voxels: Some(c.max_residual),
-            carried_spacing_ratio: Some(c.spacing_ratio),
-            steps: n_rows,
+            carried_max_residual_voxels: a.carried.map(|c| c.0),
+            carried_spacing_ratio: a.carried.map(|c| c.1),
+            steps: a.steps,
             truth,
-            ..self.time_row(
-                t,
-                &now.mesh,
-                stats,
-                last_deformed,
-                d.evolution.map(|e| e.iterations),
-            )
+            ..self.time_row(t, now, stats, a.deformed, iterations)
         });
+        self.note_components(t, sink);
         sink.record(&self.record)?;
         self.meshes.push(now.mesh.clone());
-        self.boundaries.push(c.surface.clone());
-        now.boundary = c.surface;
+        self.boundaries.push(now.boundary.clone());
+        self.generations.push(now.generation);
         Ok(())
     }
 
-    /// The boundary of the previous time carried to the zero level set of time `t`.
+    /// The ventricle components of time `t` (the last time row), for the log.
+    fn note_components(&self, t: usize, sink: &mut dyn Sink<D>) {
+        let Some(row) = self.record.times.last() else {
+            return;
+        };
+        let parts: Vec<String> = row
+            .components
+            .iter()
+            .map(|c| {
+                let mesh = c.mesh.map_or("-".into(), |m| format!("{m:.1}"));
+                let from = match c.parents.as_slice() {
+                    [] => String::new(),
+                    [p] if *p == c.id => String::new(),
+                    ps => format!(" from {ps:?}"),
+                };
+                format!("{}{from}: {:.1} level set, {mesh} mesh", c.id, c.level_set)
+            })
+            .collect();
+        sink.note(&format!(
+            "time {t}: ventricle components {}",
+            parts.join("; ")
+        ));
+    }
+
+    /// The boundary of the previous time carried to the zero level set of time `t`: the
+    /// per-time carry step (the error is the carry's own; the caller says what it means).
     fn carry(&self, t: usize, from: &Surface<D>) -> Result<Carried<D>> {
         let b = &self.config.boundary;
         let params = CarryParams {
@@ -238,19 +397,7 @@ where
             max_spacing_ratio: b.max_spacing_ratio,
             ..CarryParams::default()
         };
-        // A changed topology is a property of the scan (bad input, exit 2); a carry that fails
-        // its checks is a failure at run time (exit 1). Either way the earlier times are kept.
-        boundary::carry(from, &self.segmented[t].domain, &params).map_err(|e| {
-            if e.is_bad_input() {
-                let e = TrackError::AtTime {
-                    time: t,
-                    source: Box::new(e),
-                };
-                Error::from(e).in_file(&self.scans[t].name)
-            } else {
-                failed_at(e, t, &self.scans[t].name)
-            }
-        })
+        boundary::carry(from, &self.segmented[t].domain, &params)
     }
 
     /// FEMWARP with the step control from the current mesh to the carried boundary, the
@@ -286,7 +433,7 @@ where
         };
         let mut rows: Vec<StepRow> = Vec::new();
         let first = now.steps;
-        let initial_points = &now.initial_points;
+        let (initial_points, generation) = (&now.initial_points, now.generation);
         let mut observer = |info: &StepInfo, raw: &Mesh<D>, better: &Mesh<D>| -> Result<()> {
             let r = &StepRecord::of(info, raw, better);
             let row = step_row(
@@ -306,6 +453,7 @@ where
                 deformed: raw,
                 improved: better,
                 initial_points,
+                generation,
             })?;
             rows.push(row);
             Ok(())
@@ -325,7 +473,7 @@ where
     fn time_row(
         &self,
         t: usize,
-        mesh: &Mesh<D>,
+        now: &Current<D>,
         quality: QualityStats,
         deformed: Option<QualityStats>,
         evolution_iterations: Option<usize>,
@@ -342,11 +490,13 @@ where
             carried_max_residual_voxels: None,
             carried_spacing_ratio: None,
             steps: 0,
-            mesh_measure: mesh.measure(None),
+            mesh_measure: now.mesh.measure(None),
             quality,
             deformed,
             truth: None,
             registration: d.registration.clone(),
+            generation: now.generation,
+            components: self.identities[t].rows(&now.boundary, &d.phi),
         }
     }
 }
@@ -358,6 +508,7 @@ fn initial_mesh<const D: usize>(
     config: &TrackConfig,
     scan: &Scan<D>,
     t0: &Segmented,
+    time: usize,
 ) -> Result<InitialMesh<D>>
 where
     Dim<D>: Dimension<D> + Contour<D> + Mesher<D>,
@@ -368,6 +519,7 @@ where
     let n_seg = levelset::contour::<D>(&t0.domain, 0.0)?.components().1;
     if n_mesh != n_seg {
         let e = TrackError::UnresolvedComponents {
+            time,
             mesh: n_mesh,
             segmentation: n_seg,
         };
@@ -398,6 +550,8 @@ where
         mesh: init.mesh,
         part,
         surface_of,
+        vertex_of: init.vertex_of,
+        generation: 0,
         boundary: init.surface,
         steps: 0,
     })
@@ -426,6 +580,73 @@ fn step_row(
         objective_before: imp.newton.as_ref().map(|n| n.f_before),
         objective_after: imp.newton.as_ref().map(|n| n.f_after),
         pattern_search: imp.pattern_search.map(|p| (p.worst_before, p.worst_after)),
+    }
+}
+
+/// How a time was reached, for [`Run::arrive`].
+struct Arrival<'a, const D: usize> {
+    /// The boundary at the previous time (point for point).
+    previous: &'a Surface<D>,
+    /// How far each boundary point moved.
+    movement: &'a [f64],
+    /// The carry's largest residual and spacing ratio (none after a remesh).
+    carried: Option<(f64, f64)>,
+    /// Steps to this time.
+    steps: usize,
+    /// Quality of the last step straight out of FEMWARP.
+    deformed: Option<QualityStats>,
+}
+
+/// Whether a carry failure is a topology event or a geometric limit of the carry, which a
+/// remesh from the current level set resolves.
+fn is_event(e: &BoundaryError) -> bool {
+    matches!(
+        e,
+        BoundaryError::ComponentCount { .. }
+            | BoundaryError::PolylinesCross
+            | BoundaryError::PolylineReversed
+            | BoundaryError::TriangleFolded { .. }
+            | BoundaryError::Spacing { .. }
+            | BoundaryError::Residual { .. }
+    )
+}
+
+/// The step row of a remesh (step number and time index `[step, t]`): the new mesh as made
+/// and improved, no FEMWARP solve.
+fn remesh_row(
+    [step, t]: [usize; 2],
+    time: f64,
+    (made, improved): (QualityStats, QualityStats),
+    imp: ImproveReport,
+) -> StepRow {
+    StepRow {
+        step,
+        time_index: t,
+        time,
+        fraction: 1.0,
+        halvings: 0,
+        inverted_full_step: 0,
+        solve_iterations: 0,
+        deformed: made,
+        improved,
+        newton_iterations: imp.newton.as_ref().map_or(0, |n| n.iterations),
+        objective_before: imp.newton.as_ref().map(|n| n.f_before),
+        objective_after: imp.newton.as_ref().map(|n| n.f_after),
+        pattern_search: imp.pattern_search.map(|p| (p.worst_before, p.worst_after)),
+    }
+}
+
+/// The error of time `t` (scan `scan`): bad input names the scan and the time (exit 2);
+/// anything else is a failure at run time there (exit 1).
+pub(super) fn at_time(e: Error, t: usize, scan: &str) -> Error {
+    if e.is_bad_input() {
+        let e = TrackError::AtTime {
+            time: t,
+            source: Box::new(e),
+        };
+        Error::from(e).in_file(scan)
+    } else {
+        failed_at(e, t, scan)
     }
 }
 
