@@ -184,11 +184,9 @@ fn simulation3_on_the_3d_synthetic_head() {
     run_and_check("synthetic3d_sim3.toml", 3);
 }
 
-#[test]
-fn a_run_that_fails_part_way_keeps_what_it_did() {
-    // At the third scan only one ventricle is kept: the boundary loses a component, which the
-    // correspondence refuses; the first two times are done by then.
-    let dir = tempfile::tempdir().unwrap();
+/// The shipped 2D scenario with its relative paths made absolute, `edit` applied to the text
+/// from the third scan on, written into `dir`.
+fn edited_scenario(dir: &Path, edit: impl Fn(&str) -> String) -> PathBuf {
     let text = std::fs::read_to_string(scenarios().join("phantom2d_sim3.toml"))
         .unwrap()
         .replace(
@@ -196,19 +194,88 @@ fn a_run_that_fails_part_way_keeps_what_it_did() {
             &format!("{}/", scenarios().join("../phantom2d").display()),
         );
     let (head, tail) = text.split_at(text.find("image_t2.png").unwrap());
-    let text = format!("{head}{}", tail.replacen("keep = 2", "keep = 1", 1));
-    let s = dir.path().join("s.toml");
-    std::fs::write(&s, text).unwrap();
-    let out = dir.path().join("out");
-    let o = ventrack()
+    let s = dir.join("s.toml");
+    std::fs::write(&s, format!("{head}{}", edit(tail))).unwrap();
+    s
+}
+
+fn run_scenario(s: &Path, out: &Path) -> std::process::Output {
+    ventrack()
         .arg("run")
-        .arg(&s)
+        .arg(s)
         .arg("--out")
-        .arg(&out)
+        .arg(out)
         .arg("--quiet")
         .output()
-        .unwrap();
-    // A changed topology is bad input: exit 2, naming the scan.
+        .unwrap()
+}
+
+#[test]
+fn a_ventricle_that_vanishes_is_remeshed_and_the_run_goes_on() {
+    // At the third scan only one ventricle is kept: the boundary loses a component. The run
+    // remeshes there from the level set (mesh generation 1) and reaches every time.
+    let dir = tempfile::tempdir().unwrap();
+    let s = edited_scenario(dir.path(), |t| t.replacen("keep = 2", "keep = 1", 1));
+    let out = dir.path().join("out");
+    let o = run_scenario(&s, &out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("quality.json")).unwrap()).unwrap();
+    let times = json["times"].as_array().unwrap();
+    assert_eq!(times.len(), 4);
+    let generation: Vec<u64> = times
+        .iter()
+        .map(|t| t["generation"].as_u64().unwrap())
+        .collect();
+    assert_eq!(generation, vec![0, 0, 1, 1]);
+    let ids = |t: usize| -> Vec<u64> {
+        times[t]["components"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c["id"].as_u64().unwrap())
+            .collect()
+    };
+    assert_eq!(ids(1).len(), 2);
+    assert_eq!(ids(2).len(), 1);
+    assert!(
+        ids(1).contains(&ids(2)[0]),
+        "the kept ventricle keeps its id"
+    );
+    let log = std::fs::read_to_string(out.join("log.txt")).unwrap();
+    assert!(
+        log.contains("time 2: topology event") && log.contains("vanished"),
+        "{log}"
+    );
+    // Every mesh written is valid; the remeshed times' boundaries have the outer boundary
+    // and one ventricle.
+    for f in pvd_files(&out.join("series.pvd")) {
+        match io::read_mesh(&f, &ReadOptions::default()).unwrap() {
+            AnyMesh::D2(m) => {
+                check_mesh(&m);
+            }
+            AnyMesh::D3(_) => panic!("a 3D mesh in a 2D run"),
+        }
+    }
+    for t in ["time_002.vtu", "time_003.vtu"] {
+        let AnyMesh::D2(m) = io::read_mesh(&out.join(t), &ReadOptions::default()).unwrap() else {
+            panic!("{t} is not 2D");
+        };
+        let (b, _) = ventrack::boundary::mesh_boundary(&m).unwrap();
+        assert_eq!(b.components().1, 2, "{t}");
+    }
+}
+
+#[test]
+fn a_run_that_fails_part_way_keeps_what_it_did() {
+    // At the third scan a seed lies outside every component: bad input of that scan, exit 2,
+    // naming the scan and the time; the first two times are done by then.
+    let dir = tempfile::tempdir().unwrap();
+    let s = edited_scenario(dir.path(), |t| {
+        t.replacen("keep = 2", "seeds = [[5, 5]]", 1)
+    });
+    let out = dir.path().join("out");
+    let o = run_scenario(&s, &out);
     assert_eq!(
         o.status.code(),
         Some(2),
@@ -217,7 +284,7 @@ fn a_run_that_fails_part_way_keeps_what_it_did() {
     );
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("time 2") && err.contains("image_t2.png"),
+        err.contains("time 2") && err.contains("image_t2.png") && err.contains("seed"),
         "{err}"
     );
     // Time 1 was finished and kept; the report says what failed.
