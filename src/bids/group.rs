@@ -7,6 +7,7 @@ use super::volumes::COLUMNS;
 use super::BidsError;
 use crate::io::{self, Table};
 use crate::report::{curves, Curve};
+use plotters::style::{Color, Palette, Palette99};
 use crate::{Error, Result};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -72,12 +73,14 @@ fn plot(path: &Path, t: &Table) -> Result<()> {
     }
     let series: Vec<Curve> = totals
         .into_iter()
-        .map(|(pid, sessions)| {
+        .enumerate()
+        .map(|(i, (pid, sessions))| {
             let mut points: Vec<(f64, f64)> = sessions.into_values().collect();
             points.sort_by(|a, b| a.0.total_cmp(&b.0));
             Curve {
                 label: pid,
                 points,
+                style: Palette99::pick(i).stroke_width(2),
                 dashed: false,
             }
         })

@@ -17,7 +17,7 @@ pub use group::group;
 pub use names::{is_bids_name, session_file, subject_file, DESC};
 pub use participant::{participant, scenario, staging};
 pub use phantom::{write_phantom_dataset, PhantomDataset};
-pub use volumes::{inner_measures, to_table, ventricle_volumes, VolumeRow, COLUMNS};
+pub use volumes::{to_table, ventricle_volumes, VolumeRow, COLUMNS};
 
 use crate::io::{self, Table};
 use crate::{Error, Result};
@@ -96,7 +96,7 @@ fn one_subject(
     if s.sessions.len() < 2 {
         return skipped(&dir, label, s.sessions.len());
     }
-    let run = participant(&s, template, overrides, &o.out, o.quiet).and_then(|rows| {
+    let run = participant(&s, template, overrides, &o.out, o.template.as_deref(), o.quiet).and_then(|rows| {
         io::write_tsv(&subject_file(&dir, label, "volumes.tsv"), &to_table(&rows))?;
         Ok(rows)
     });

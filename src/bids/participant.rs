@@ -11,10 +11,11 @@ use super::names::{session_file, subject_file};
 use super::volumes::{ventricle_volumes, VolumeRow};
 use super::BidsError;
 use crate::geometry::{Dim, Dimension};
+use crate::io::record::Provenance;
 use crate::io::{self, Table};
 use crate::levelset::Contour;
 use crate::pipeline::{
-    prepare, track, Figures, Mesher, OutputFolder, Reached, RunOptions, Scan, Scans, Scenario,
+    checksum, prepare, track, Figures, Mesher, OutputFolder, Reached, RunOptions, Scan, Scans, Scenario,
     Segmented, Sink, Start, Step,
 };
 use crate::{Error, Result};
@@ -111,13 +112,18 @@ pub fn participant(
     template: &toml::Table,
     overrides: Option<&Table>,
     out: &Path,
+    template_file: Option<&Path>,
     quiet: bool,
 ) -> Result<Vec<VolumeRow>> {
     let dir = out.join(format!("sub-{}", subject.label));
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
     let (s, text) = scenario(subject, template, overrides, out)?;
     write_text(&subject_file(&dir, &subject.label, "scenario.toml"), &text)?;
-    let opts = RunOptions { force: true, quiet };
+    let opts = RunOptions {
+        force: true,
+        quiet,
+        provenance: Some(provenance(&s, template_file)?),
+    };
     match prepare(&s)? {
         Scans::D2(_) => Err(Error::BadInput(format!(
             "sub-{}: the images are 2D; BIDS anatomical images are volumes",
@@ -125,6 +131,18 @@ pub fn participant(
         ))),
         Scans::D3(scans) => run_subject(subject, &s, &scans, &opts, &dir),
     }
+}
+
+/// The program, the command line, the subject's resolved scenario and the template's checksum.
+fn provenance(s: &Scenario, template_file: Option<&Path>) -> Result<Provenance> {
+    let settings = serde_json::to_value(s)
+        .map_err(|e| Error::Failed(format!("the resolved settings: {e}")))?;
+    Ok(Provenance {
+        version: format!("ventrack {}", env!("CARGO_PKG_VERSION")),
+        command_line: std::env::args().collect(),
+        settings,
+        inputs: template_file.map(checksum).transpose()?.into_iter().collect(),
+    })
 }
 
 fn run_subject<const D: usize>(

@@ -2,9 +2,9 @@
 //! `_volumes.tsv` and of the cohort table.
 
 use super::dataset::{Subject, Timing};
-use crate::geometry::{Dim, Dimension, Surface};
+use crate::geometry::{Dim, Dimension};
 use crate::io::Table;
-use crate::pipeline::Tracking;
+use crate::pipeline::{ventricle_measures, Tracking};
 
 /// One component of one session.
 #[derive(Debug, Clone, PartialEq)]
@@ -36,23 +36,6 @@ pub const COLUMNS: [&str; 7] = [
     "segmented_ml",
 ];
 
-/// The enclosed measure of every component of a closed surface but the outer one (the
-/// component of largest |measure|: the brain or box boundary encloses every ventricle),
-/// in the order of [`Surface::components`].
-pub fn inner_measures<const D: usize>(s: &Surface<D>) -> Vec<f64>
-where
-    Dim<D>: Dimension<D>,
-{
-    let (label, n) = s.components();
-    let mut m = vec![0.0; n];
-    for (f, &l) in s.facets.chunks_exact(D).zip(&label) {
-        m[l as usize] += <Dim<D>>::cone_measure(&s.points, f);
-    }
-    let m: Vec<f64> = m.into_iter().map(f64::abs).collect();
-    let outer = (0..n).max_by(|&a, &b| m[a].total_cmp(&m[b]));
-    (0..n).filter(|&c| Some(c) != outer).map(|c| m[c]).collect()
-}
-
 /// The volume rows of a tracked subject (mm^3 -> mL).
 pub fn ventricle_volumes<const D: usize>(subject: &Subject, t: &Tracking<D>) -> Vec<VolumeRow>
 where
@@ -66,7 +49,7 @@ where
             .times
             .get(i)
             .map_or(f64::NAN, |r| r.ventricles_segmented / 1000.0);
-        for (component, v) in inner_measures(b).into_iter().enumerate() {
+        for (component, v) in ventricle_measures(b).into_iter().enumerate() {
             rows.push(VolumeRow {
                 participant: subject.label.clone(),
                 session: ses.label.clone(),
@@ -100,42 +83,5 @@ pub fn to_table(rows: &[VolumeRow]) -> Table {
     Table {
         header: COLUMNS.iter().map(|c| c.to_string()).collect(),
         rows,
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::geometry::Point;
-
-    fn square(c: [f64; 2], h: f64, ccw: bool) -> Vec<Point<2>> {
-        let mut v = vec![
-            Point::from([c[0] - h, c[1] - h]),
-            Point::from([c[0] + h, c[1] - h]),
-            Point::from([c[0] + h, c[1] + h]),
-            Point::from([c[0] - h, c[1] + h]),
-        ];
-        if !ccw {
-            v.reverse();
-        }
-        v
-    }
-
-    #[test]
-    fn inner_components_measure_their_area_whatever_their_orientation() {
-        let loops = [
-            square([0.0, 0.0], 10.0, true),
-            square([-4.0, 0.0], 1.0, false),
-            square([4.0, 0.0], 2.0, true),
-        ];
-        let s = Surface::from_loops(&loops).unwrap();
-        let m = inner_measures(&s);
-        assert_eq!(m.len(), 2);
-        let mut m = m;
-        m.sort_by(f64::total_cmp);
-        assert!(
-            (m[0] - 4.0).abs() < 1e-12 && (m[1] - 16.0).abs() < 1e-12,
-            "{m:?}"
-        );
     }
 }

@@ -7,12 +7,14 @@ use plotters::prelude::*;
 use std::path::Path;
 
 /// One series of a [`curves`] plot.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Clone)]
 pub struct Curve {
     /// Its legend entry.
     pub label: String,
     /// `(x, y)` points, in x order.
     pub points: Vec<(f64, f64)>,
+    /// Colour and width.
+    pub style: ShapeStyle,
     /// Drawn dashed (a reference).
     pub dashed: bool,
 }
@@ -51,19 +53,19 @@ pub fn curves(
             .label_style((FONT, 13))
             .axis_desc_style((FONT, 15))
             .draw()?;
-        for (i, s) in series.iter().enumerate() {
-            let color = Palette99::pick(i).to_rgba();
-            let style = color.stroke_width(2);
+        for s in series {
+            let style = s.style;
             let pts = s.points.clone();
             let legend = if s.dashed {
                 c.draw_series(DashedLineSeries::new(pts.clone(), 8, 5, style))?
             } else {
                 c.draw_series(LineSeries::new(pts.clone(), style))?
             };
+            let dashes = if s.dashed { vec![0, 8, 13, 22] } else { vec![0, 22] };
             legend.label(s.label.clone()).legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                PathElement::new(dashes.iter().map(|d| (x + d, y)).collect::<Vec<_>>(), style)
             });
-            c.draw_series(pts.into_iter().map(|p| Circle::new(p, 4, color.filled())))?;
+            c.draw_series(pts.into_iter().map(|p| Circle::new(p, 3, style.color.filled())))?;
         }
         c.configure_series_labels()
             .background_style(WHITE.mix(0.85))

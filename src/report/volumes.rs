@@ -1,7 +1,7 @@
 //! The ventricles' size over time: one line per ventricle and their total from the tracked
 //! mesh, the segmentation's total dotted and the truth's dashed.
 
-use super::{render, FONT};
+use super::Curve;
 use crate::io::record::VolumeRow;
 use crate::{Error, Result};
 use plotters::prelude::*;
@@ -60,64 +60,15 @@ pub fn volume_plot(path: &Path, title: &str, dim: usize, rows: &[VolumeRow]) -> 
     if !truth.is_empty() {
         lines.push(("total, truth".into(), truth, RED.stroke_width(2), true));
     }
-    let t0 = rows.iter().map(|r| r.time).fold(f64::INFINITY, f64::min);
-    let t1 = rows
-        .iter()
-        .map(|r| r.time)
-        .fold(f64::NEG_INFINITY, f64::max);
-    let span = if t1 > t0 { t1 - t0 } else { 1.0 };
-    let ymax = lines
-        .iter()
-        .flat_map(|l| l.1.iter().map(|p| p.1))
-        .filter(|v| v.is_finite())
-        .fold(0.0, f64::max)
-        .max(1e-9)
-        * 1.15;
-    render(path, (900, 560), |root| {
-        root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, (FONT, 20))
-            .margin(15)
-            .x_label_area_size(45)
-            .y_label_area_size(70)
-            .build_cartesian_2d(t0 - 0.04 * span..t1 + 0.04 * span, 0.0..ymax)?;
-        chart
-            .configure_mesh()
-            .x_desc("time (scan time units)")
-            .y_desc(format!("ventricle {what} ({unit})"))
-            .label_style((FONT, 13))
-            .draw()?;
-        for (label, pts, style, dashed) in lines {
-            let pts: Vec<(f64, f64)> = pts.into_iter().filter(|p| p.1.is_finite()).collect();
-            let legend_style = style;
-            if dashed {
-                chart
-                    .draw_series(DashedLineSeries::new(pts.clone(), 8, 5, style))?
-                    .label(label)
-                    .legend(move |(x, y)| {
-                        PathElement::new(
-                            vec![(x, y), (x + 10, y), (x + 14, y), (x + 22, y)],
-                            legend_style,
-                        )
-                    });
-            } else {
-                chart
-                    .draw_series(LineSeries::new(pts.clone(), style))?
-                    .label(label)
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 22, y)], legend_style)
-                    });
-            }
-            chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, style.color.filled())))?;
-        }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font((FONT, 13))
-            .draw()?;
-        root.present()?;
-        Ok(())
-    })
+    let curves: Vec<Curve> = lines
+        .into_iter()
+        .map(|(label, points, style, dashed)| Curve {
+            label,
+            points: points.into_iter().filter(|p| p.1.is_finite()).collect(),
+            style,
+            dashed,
+        })
+        .collect();
+    let y = format!("ventricle {what} ({unit})");
+    super::curves(path, title, "time (scan time units)", &y, &curves)
 }
