@@ -13,7 +13,9 @@ use crate::{Error, Result};
 /// Writes into `--out`, per time `t` (0, 1, ...): `image_t{t}`, `ventricles_t{t}` and
 /// `brain_t{t}` (`.png` for 2D input, `.nii.gz` for 3D), `truth_t{t}.vti` (image, true masks and
 /// the true displacement field in mm, for ParaView), `truth.pvd` (the series) and `truth.csv`
-/// (per time: key-frame parameter, true ventricle and brain area/volume, rigid motion).
+/// (per time: key-frame parameter, true ventricle and brain area/volume, rigid motion, the
+/// partial-volume ventricle area/volume, and the CSF and tissue levels with their halfway
+/// value, the threshold at which the noise-free image's rim is the true boundary).
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// The image or volume the series starts from (any format `segment` reads).
@@ -60,6 +62,25 @@ pub struct Args {
     /// Random seed (noise and motion).
     #[arg(long, default_value_t = PhantomParams::default().seed)]
     pub seed: u64,
+    /// Shrink of the ventricles past the given mask by the last time (mm; inward along the
+    /// normal, so thin parts vanish and thin necks open).
+    #[arg(long, default_value_t = PhantomParams::default().shrink)]
+    pub shrink: f64,
+    /// A voxel i,j(,k) in a part of the mask that collapses (gone by the last time);
+    /// repeatable.
+    #[arg(long, value_parser = parse_seed)]
+    pub collapse: Vec<[usize; 3]>,
+    /// A voxel i,j(,k) where a septum opens between two parts (from the middle time on);
+    /// repeatable.
+    #[arg(long, value_parser = parse_seed)]
+    pub septum: Vec<[usize; 3]>,
+    /// Deviation of the septum opening (mm).
+    #[arg(long, default_value_t = PhantomParams::default().septum_radius)]
+    pub septum_radius: f64,
+    /// Sub-samples per voxel axis of the partial-volume rim (1: binary rim, the given image's
+    /// own rim pushed along, as before partial volume).
+    #[arg(long, default_value_t = PhantomParams::default().supersample)]
+    pub supersample: usize,
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
@@ -78,13 +99,18 @@ pub fn run(a: Args) -> Result<()> {
         rigid_mm: a.rigid_mm,
         noise,
         seed: a.seed,
+        shrink: a.shrink,
+        collapse: a.collapse.clone(),
+        septa: a.septum.clone(),
+        septum_radius: a.septum_radius,
+        supersample: a.supersample,
     };
     let scans = image::phantom(&img, &vent, &brain, &params).map_err(|e| e.in_file(&a.mask))?;
     prepare_out(&a)?;
     let ext = if img.is_2d() { "png" } else { "nii.gz" };
     let unit = if img.is_2d() { "mm2" } else { "mm3" };
     let mut csv = format!(
-        "time,u,ventricles_{unit},brain_{unit},rotation_deg,r00,r01,r02,r10,r11,r12,r20,r21,r22,cx,cy,cz,tx,ty,tz\n"
+        "time,u,ventricles_{unit},brain_{unit},rotation_deg,r00,r01,r02,r10,r11,r12,r20,r21,r22,cx,cy,cz,tx,ty,tz,ventricles_coverage_{unit},csf,tissue,halfway\n"
     );
     let mut pvd = String::from(
         "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\" byte_order=\"LittleEndian\">\n  <Collection>\n",
@@ -98,14 +124,23 @@ pub fn run(a: Args) -> Result<()> {
         csv.push_str(&truth_row(t, s));
         if !a.quiet {
             println!(
-                "t{t}: ventricles {:.3} {unit}, brain {:.3} {unit}, rotation {:.3} deg",
+                "t{t}: ventricles {:.3} {unit} (partial volume {:.3}), brain {:.3} {unit}, rotation {:.3} deg",
                 s.ventricle_measure,
+                s.ventricle_coverage,
                 s.brain_measure,
                 s.rigid.angle_deg()
             );
         }
     }
     pvd.push_str("  </Collection>\n</VTKFile>\n");
+    if let (Some(s), false) = (scans.first(), a.quiet) {
+        println!(
+            "levels: CSF {:.2}, tissue around the ventricles {:.2}, halfway {:.2}",
+            s.csf,
+            s.tissue,
+            0.5 * (s.csf + s.tissue)
+        );
+    }
     write_text(&a.out.join("truth.csv"), &csv)?;
     write_text(&a.out.join("truth.pvd"), &pvd)?;
     if !a.quiet {
@@ -193,6 +228,7 @@ fn write_scan(out: &Path, t: usize, s: &PhantomScan, ext: &str) -> Result<String
     let arrays = [
         ("image", 1, &s.image.data[..]),
         ("ventricles", 1, &s.ventricles.data[..]),
+        ("coverage", 1, &s.coverage.data[..]),
         ("brain", 1, &s.brain.data[..]),
         ("displacement", 3, &s.displacement[..]),
     ]
@@ -223,6 +259,12 @@ fn truth_row(t: usize, s: &PhantomScan) -> String {
     for v in [r.center, r.translation] {
         let _ = write!(row, ",{},{},{}", v.x, v.y, v.z);
     }
+    let half = 0.5 * (s.csf + s.tissue);
+    let _ = write!(
+        row,
+        ",{},{},{},{half}",
+        s.ventricle_coverage, s.csf, s.tissue
+    );
     row.push('\n');
     row
 }

@@ -122,6 +122,19 @@ pub enum ImageError {
         /// The shunt voxel.
         shunt: [usize; 3],
     },
+    /// A phantom event point (collapse, septum) that cannot be used.
+    #[error("{what} point {point:?} is {problem}")]
+    PhantomPoint {
+        /// `collapse` or `septum`.
+        what: String,
+        /// The voxel given.
+        point: [usize; 3],
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// A partial-volume sub-sampling of 0 or a negative or non-finite shrink or septum radius.
+    #[error("{0}")]
+    PhantomSetting(String),
 }
 
 fn dim_name(is_2d: bool) -> &'static str {

@@ -25,6 +25,21 @@
 //! brain. `d` (world mm) is written as the true displacement field of each time, relative to
 //! the given image.
 //!
+//! On top of this schedule, the changes of real follow-ups (see [`events`]): a shrink past
+//! the given ventricles (`shrink`), a part that collapses (`collapse`), a septum that opens
+//! (`septa`). They only lower `a`, so the truth is always `{phi < a}`.
+//!
+//! # Partial volume
+//! The true ventricles are rendered with their sub-voxel coverage `c` (each voxel sampled on a
+//! `supersample`^D sub-grid of `phi - a`, `phi` interpolated between voxels):
+//! the image is `c CSF + (1 - c) T(x - d)`. Near the ventricles the pushed tissue `T` is one
+//! level, the median of the given image in a shell 4..6 mm outside the given ventricles (the
+//! template's own dark rim is replaced by it within 2 mm, blended back to the image by 4 mm),
+//! so the noise-free image crosses halfway between CSF and that tissue level where the true
+//! boundary `phi = a` is. The true mask is `c >= 1/2`; the true area or volume is the sum of
+//! `c`. `supersample = 1` renders the binary mask of the voxel centres and keeps the given
+//! image's rim (the series of earlier versions).
+//!
 //! Optionally each later scan is moved rigidly (a random rotation up to `rigid_deg` about the
 //! grid centre and a shift up to `rigid_mm` per axis, in the image plane in 2D), and noise is
 //! added: Gaussian (CT-like) or Rician (MR-like, magnitude of a complex Gaussian) with standard
@@ -41,6 +56,11 @@ use super::segment::mask_measure;
 use super::ImageError;
 use super::Volume;
 use crate::Result;
+
+mod coverage;
+mod events;
+
+use events::Events;
 
 /// Noise added to the phantom images.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -73,6 +93,16 @@ pub struct PhantomParams {
     pub noise: Noise,
     /// Seed of the random generator.
     pub seed: u64,
+    /// Shrink `S` of the ventricles past the given ones by the last key frame (mm).
+    pub shrink: f64,
+    /// Points (voxel) in the parts of the given ventricles that collapse.
+    pub collapse: Vec<[usize; 3]>,
+    /// Points (voxel) where a septum opens between two parts.
+    pub septa: Vec<[usize; 3]>,
+    /// Deviation of the septum's opening bump (mm).
+    pub septum_radius: f64,
+    /// Sub-samples per voxel axis of the partial volume; 1 for binary rims.
+    pub supersample: usize,
 }
 
 impl Default for PhantomParams {
@@ -86,6 +116,11 @@ impl Default for PhantomParams {
             rigid_mm: 0.0,
             noise: Noise::None,
             seed: 1,
+            shrink: 0.0,
+            collapse: Vec::new(),
+            septa: Vec::new(),
+            septum_radius: 2.0,
+            supersample: 8,
         }
     }
 }
@@ -95,8 +130,10 @@ impl Default for PhantomParams {
 pub struct PhantomScan {
     /// The image (noisy, moved).
     pub image: Volume,
-    /// True ventricle mask (0/1), in the scan's (moved) frame.
+    /// True ventricle mask (0/1), in the scan's (moved) frame: coverage at least 1/2.
     pub ventricles: Volume,
+    /// Fraction of each voxel inside the true ventricles (partial volume).
+    pub coverage: Volume,
     /// True brain mask (0/1), in the scan's frame.
     pub brain: Volume,
     /// True displacement (world mm, 3 per voxel) from the given image to this scan's anatomy,
@@ -106,13 +143,19 @@ pub struct PhantomScan {
     pub u: f64,
     /// The rigid motion from the first scan's frame to this scan's.
     pub rigid: Transform,
-    /// True ventricle area (2D, mm^2) or volume (3D, mm^3).
+    /// Area (2D, mm^2) or volume (3D, mm^3) of the true ventricle mask.
     pub ventricle_measure: f64,
+    /// True ventricle area or volume from the coverage (the sum of the partial volume).
+    pub ventricle_coverage: f64,
+    /// The CSF level of the image (inside the ventricles).
+    pub csf: f32,
+    /// The tissue level around the ventricles (the rim's outer value).
+    pub tissue: f32,
     /// True brain area or volume.
     pub brain_measure: f64,
 }
 
-fn lerp_keys(keys: &[f64; 4], u: f64) -> f64 {
+pub(super) fn lerp_keys(keys: &[f64; 4], u: f64) -> f64 {
     let u = u.clamp(0.0, 3.0);
     let i = (u.floor() as usize).min(2);
     let f = u - i as f64;
@@ -162,9 +205,15 @@ pub fn phantom(
         }
         let ventricle_measure = mask_measure(&a.ventricles);
         let brain_measure = mask_measure(&a.brain);
+        let ventricle_coverage =
+            a.coverage.data.iter().map(|&c| c as f64).sum::<f64>() * a.coverage.voxel_measure();
         scans.push(PhantomScan {
             image: a.image,
             ventricles: a.ventricles,
+            coverage: a.coverage,
+            ventricle_coverage,
+            csf: model.csf,
+            tissue: model.level,
             brain: a.brain,
             displacement: a.displacement,
             u,
@@ -208,6 +257,16 @@ fn check_inputs(
     if !(p.enlarge.is_finite() && p.enlarge >= 0.0 && p.brain_growth.is_finite()) {
         return Err(ImageError::PhantomGrowth.into());
     }
+    let setting = |m: &str| Err(ImageError::PhantomSetting(m.to_string()).into());
+    if !(p.shrink.is_finite() && p.shrink >= 0.0) {
+        return setting("the shrink must be finite and >= 0 (mm)");
+    }
+    if !(p.septum_radius.is_finite() && p.septum_radius > 0.0) {
+        return setting("the septum radius must be finite and > 0 (mm)");
+    }
+    if !(1..=16).contains(&p.supersample) {
+        return setting("the partial-volume sub-sampling must be 1 to 16 per axis");
+    }
     Ok(())
 }
 
@@ -215,12 +274,16 @@ fn check_inputs(
 struct Model {
     /// Smoothed signed distance of the given ventricles (mm).
     phi: Vec<f64>,
+    /// The same on the image's grid, for sampling between voxels.
+    phi_grid: Volume,
     /// Smoothed signed distance of the given brain (mm).
     psi: Vec<f64>,
     /// Outward unit normal of the ventricles (grid axes).
     normal: Vec<[f64; 3]>,
     /// Mean intensity of the given ventricles.
     csf: f32,
+    /// The tissue level around the ventricles (partial volume) or the mean CSF (binary).
+    level: f32,
     /// Mean intensity of the outer 2 mm of the brain.
     rim: f32,
     /// The shunt voxel.
@@ -233,6 +296,10 @@ struct Model {
     enlarge: f64,
     /// Where the push falls to 0 (mm from the ventricles).
     r_far: f64,
+    /// Shrink, collapse and septum.
+    events: Events,
+    /// Sub-samples per axis of the partial volume.
+    supersample: usize,
 }
 
 impl Model {
@@ -266,44 +333,77 @@ impl Model {
             return Err(ImageError::ShuntOutside { shunt }.into());
         }
         let sigma = (0.5 * (imax - imin + 1) as f64 * h[0]).max(2.0 * h[0]);
-        let rim = {
-            let (mut s, mut c) = (0.0, 0.0);
-            for (n, &v) in psi.iter().enumerate() {
-                if (-2.0..=0.0).contains(&v) {
-                    s += image.data[n] as f64;
-                    c += 1.0;
-                }
-            }
-            if c > 0.0 {
-                (s / c) as f32
-            } else {
-                csf
-            }
-        };
+        let rim = mean_where(image, &psi, -2.0, 0.0).unwrap_or(csf);
         // The tissue to push outward, with the given ventricles filled from their surroundings
         // so that no CSF bleeds outside the true masks through the interpolation.
-        let tissue = inpaint(image, ventricles);
+        let mut tissue = inpaint(image, ventricles);
+        let mut level = csf;
+        if p.supersample > 1 {
+            level = shell_median(image, &phi, &psi).unwrap_or(rim);
+            flatten_rim(&mut tissue, &phi, level);
+        }
         let e = p.enlarge;
+        let events = Events::new(
+            ventricles,
+            &phi,
+            e,
+            p.shrink,
+            &p.collapse,
+            &p.septa,
+            p.septum_radius,
+        )?;
         Ok(Model {
+            phi_grid: image.with_data(phi.iter().map(|&v| v as f32).collect()),
             phi,
             psi,
             normal,
             csf,
+            level,
             rim,
             shunt,
             sigma,
             tissue,
             enlarge: e,
             r_far: (4.0 * e).max(10.0),
+            events,
+            supersample: p.supersample,
         })
+    }
+
+    /// The normal offset `a` (mm) at fractional index `x`, key-frame parameter `u`.
+    fn offset(&self, x: [f64; 3], h: [f64; 3], u: f64) -> f64 {
+        let s = self.shunt;
+        let d2: f64 = (0..3).map(|a| ((x[a] - s[a] as f64) * h[a]).powi(2)).sum();
+        let g = (-d2 / (2.0 * self.sigma * self.sigma)).exp();
+        self.enlarge * lerp_keys(&[1.0, 0.7 - 0.6 * g, 0.15, 0.1], u) - self.events.inward(x, u)
+    }
+
+    /// The coverage of the true ventricles `{phi < a}` (brain not applied).
+    fn coverage(&self, image: &Volume, u: f64) -> Vec<f32> {
+        let h = image.spacing;
+        let diag = if image.is_2d() {
+            h[0].hypot(h[1])
+        } else {
+            (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt()
+        };
+        // phi - a changes by at most about a voxel diagonal over a voxel; the events' bumps
+        // (slopes up to about 1) double that.
+        let band = if self.events.is_empty() {
+            diag
+        } else {
+            2.0 * diag
+        };
+        let f = |x: [f64; 3]| self.phi_grid.sample(x) as f64 - self.offset(x, h, u);
+        coverage::coverage(image.dims, f, self.supersample, band)
     }
 
     /// The true anatomy at key-frame parameter `u` with brain growth `growth`, in the given
     /// image's frame.
     fn anatomy(&self, image: &Volume, u: f64, growth: f64) -> Anatomy {
-        let (dims, h, shunt, e) = (image.dims, image.spacing, self.shunt, self.enlarge);
-        let (phi, psi, sigma, r_far) = (&self.phi, &self.psi, self.sigma, self.r_far);
+        let (dims, h) = (image.dims, image.spacing);
+        let (phi, psi, r_far) = (&self.phi, &self.psi, self.r_far);
         let nvox = image.len();
+        let mut cov = self.coverage(image, u);
         let mut img = vec![0f32; nvox];
         let mut vent = vec![0f32; nvox];
         let mut br = vec![0f32; nvox];
@@ -312,19 +412,15 @@ impl Model {
             for j in 0..dims[1] {
                 for i in 0..dims[0] {
                     let n = image.index(i, j, k);
-                    let dx = [
-                        (i as f64 - shunt[0] as f64) * h[0],
-                        (j as f64 - shunt[1] as f64) * h[1],
-                        (k as f64 - shunt[2] as f64) * h[2],
-                    ];
-                    let g = (-(dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2])
-                        / (2.0 * sigma * sigma))
-                        .exp();
-                    let a = e * lerp_keys(&[1.0, 0.7 - 0.6 * g, 0.15, 0.1], u);
+                    let x = [i as f64, j as f64, k as f64];
+                    let a = self.offset(x, h, u);
                     let inside_brain = psi[n] < growth;
                     br[n] = inside_brain as u8 as f32;
-                    let inside = phi[n] < a && inside_brain;
-                    vent[n] = inside as u8 as f32;
+                    if !inside_brain {
+                        cov[n] = 0.0;
+                    }
+                    let c = cov[n];
+                    vent[n] = (c >= 0.5) as u8 as f32;
                     let hf = if phi[n] <= a {
                         1.0
                     } else {
@@ -338,16 +434,17 @@ impl Model {
                         dw.y as f32,
                         dw.z as f32,
                     ]);
-                    img[n] = if inside {
+                    img[n] = if c >= 1.0 {
                         self.csf
-                    } else if psi[n] >= 0.0 && inside_brain {
+                    } else if psi[n] >= 0.0 && inside_brain && c == 0.0 {
                         self.rim
                     } else {
-                        self.tissue.sample([
-                            i as f64 - d[0] / h[0],
-                            j as f64 - d[1] / h[1],
-                            k as f64 - d[2] / h[2],
-                        ])
+                        let t = self.tissue.sample([
+                            x[0] - d[0] / h[0],
+                            x[1] - d[1] / h[1],
+                            x[2] - d[2] / h[2],
+                        ]);
+                        coverage::mix(c, self.csf, t)
                     };
                 }
             }
@@ -355,9 +452,48 @@ impl Model {
         Anatomy {
             image: image.with_data(img),
             ventricles: image.with_data(vent),
+            coverage: image.with_data(cov),
             brain: image.with_data(br),
             displacement: disp,
         }
+    }
+}
+
+/// The mean of the image where `lo <= f <= hi`; `None` where there is no such voxel.
+fn mean_where(image: &Volume, f: &[f64], lo: f64, hi: f64) -> Option<f32> {
+    let (mut s, mut c) = (0.0, 0.0);
+    for (n, &v) in f.iter().enumerate() {
+        if (lo..=hi).contains(&v) {
+            s += image.data[n] as f64;
+            c += 1.0;
+        }
+    }
+    (c > 0.0).then(|| (s / c) as f32)
+}
+
+/// Inner and outer distance (mm) of the blend from the tissue level back to the image.
+const RIM_FLAT: f64 = 2.0;
+const RIM_BLEND: f64 = 4.0;
+
+/// The median of the image in the brain, `RIM_BLEND..RIM_BLEND + 2` mm outside the ventricles.
+fn shell_median(image: &Volume, phi: &[f64], psi: &[f64]) -> Option<f32> {
+    let mut v: Vec<f32> = (0..phi.len())
+        .filter(|&n| (RIM_BLEND..=RIM_BLEND + 2.0).contains(&phi[n]) && psi[n] < 0.0)
+        .map(|n| image.data[n])
+        .collect();
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f32::total_cmp);
+    Some(v[v.len() / 2])
+}
+
+/// Sets the tissue to `level` up to `RIM_FLAT` mm outside the ventricles (and inside them),
+/// blended linearly back to its own values by `RIM_BLEND` mm.
+fn flatten_rim(tissue: &mut Volume, phi: &[f64], level: f32) {
+    for (v, &d) in tissue.data.iter_mut().zip(phi) {
+        let w = ((d - RIM_FLAT) / (RIM_BLEND - RIM_FLAT)).clamp(0.0, 1.0) as f32;
+        *v = level * (1.0 - w) + *v * w;
     }
 }
 
@@ -392,13 +528,14 @@ fn ventricle_stats(image: &Volume, ventricles: &Volume) -> (f32, usize, usize, [
 struct Anatomy {
     image: Volume,
     ventricles: Volume,
+    coverage: Volume,
     brain: Volume,
     displacement: Vec<f32>,
 }
 
 impl Anatomy {
-    /// Moves the scan by `rigid`: the images and masks resampled, the displacement resampled
-    /// and rotated.
+    /// Moves the scan by `rigid`: the images, coverage and brain mask resampled (the ventricle
+    /// mask is the moved coverage at 1/2), the displacement resampled and rotated.
     fn move_rigidly(&mut self, rigid: &Transform) {
         let dims = self.image.dims;
         let nvox = self.image.len();
@@ -418,7 +555,14 @@ impl Anatomy {
             out
         };
         self.image = moved(&self.image, false);
-        self.ventricles = moved(&self.ventricles, true);
+        self.coverage = moved(&self.coverage, false);
+        self.ventricles = self.coverage.with_data(
+            self.coverage
+                .data
+                .iter()
+                .map(|&c| (c >= 0.5) as u8 as f32)
+                .collect(),
+        );
         self.brain = moved(&self.brain, true);
         let disp = &mut self.displacement;
         let mut moved_disp = vec![0f32; 3 * nvox];
