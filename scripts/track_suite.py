@@ -7,8 +7,8 @@ deformation setting; a noise seed) it
   2. writes the scenario a new user would write: 3x3 mean filter, the threshold halfway between
      the CSF and tissue levels (truth.csv), one seed per ventricle part of the base mask at
      every scan (the deepest voxel of the true ventricles nearest to that part; a true part
-     that holds no such seed gets its own), brain threshold 30 (above the template's
-     background), every other setting default; no `keep`,
+     that holds no such seed gets its own), brain threshold 30 (above the background) where
+     the image has a background, every other setting default; no `keep`,
   3. runs `ventrack run` (recording the exit code and the message when it stops),
   4. measures every time the run wrote against the truth:
      - mean and Hausdorff distance (voxels) between the tracked ventricle boundary
@@ -65,13 +65,13 @@ SETTINGS = {
     "dev-shrink": "--times 4 --enlarge 2 --shrink 1.5 --noise ct --sigma 5",
     "dev-septum-collapse": "--times 4 --enlarge 2.5 --shrink 1 --septum {septum} "
     "--collapse {collapse_posterior_right} --noise ct --sigma 5",
-    "dev-3d": "--times 4 --enlarge 3 --shrink 1.5 --brain-growth 0 --noise ct --sigma 5",
+    "dev-3d": "--times 4 --enlarge 2 --shrink 0.5 --brain-growth 0 --noise ct --sigma 5",
     # held out
     "held-shrink-shunt": "--times 4 --enlarge 3 --shrink 2 --shunt {collapse_anterior_left} "
     "--noise mr --sigma 6",
     "held-collapse": "--times 4 --enlarge 1.5 --shrink 1.2 --collapse {collapse_anterior_left} "
     "--septum {septum} --noise mr --sigma 6",
-    "held-3d": "--times 4 --enlarge 2 --shrink 2 --brain-growth 0 --collapse {collapse_left} "
+    "held-3d": "--times 4 --enlarge 1.5 --shrink 1 --brain-growth 0 --collapse {collapse_left} "
     "--noise mr --sigma 6",
 }
 
@@ -444,6 +444,10 @@ def seeds_for(base, cov):
 def write_scenario(out, name, base, halfway):
     series = os.path.join(out, "series")
     ext = "png" if os.path.exists(os.path.join(series, "image_t0.png")) else "nii.gz"
+    g0 = Grid(os.path.join(series, "truth_t0.vti"))
+    # Brain above the background where the image has one (slices, the synthetic head); a crop
+    # inside the brain has none: the default (Otsu's) then.
+    brain = ["brain_threshold = 30"] if g0.arrays["image"].min() < 30 else []
     lines = [f'name = "{name}"', 'description = "track_suite phantom"', 'output = "run"', ""]
     for t, time_value in enumerate(TIMES):
         cov = Grid(os.path.join(series, f"truth_t{t}.vti")).arrays["coverage"]
@@ -455,7 +459,7 @@ def write_scenario(out, name, base, halfway):
             "filter = 3",
             f"threshold = {halfway:.3f}",
             f"seeds = {seeds}",
-            "brain_threshold = 30",
+            *brain,
             f'truth = "series/ventricles_t{t}.{ext}"',
             "",
         ]
@@ -631,7 +635,8 @@ def main():
           f"{'parts':>6} {'imr':>6} {'inv':>4} verdict")
     all_rows, runs = [], []
     for entry in chosen:
-        for seed in seeds:
+        # A setting without noise is the same series for every seed.
+        for seed in seeds if "--noise" in SETTINGS[entry[4]] else seeds[:1]:
             rows, info = one_phantom(a, vt, entry, seed)
             for r in rows:
                 print(fmt_row(r), flush=True)

@@ -920,6 +920,107 @@ mod tests {
         assert_ne!(other[2].image.data, a[2].image.data);
     }
 
+    /// Connected parts (face neighbours) of a 2D mask.
+    fn parts(m: &Volume) -> usize {
+        let (w, h) = (m.dims[0], m.dims[1]);
+        let mut seen = vec![false; m.len()];
+        let mut count = 0;
+        for start in 0..m.len() {
+            if seen[start] || m.data[start] <= 0.0 {
+                continue;
+            }
+            count += 1;
+            seen[start] = true;
+            let mut stack = vec![start];
+            while let Some(n) = stack.pop() {
+                let (x, y) = (n % w, n / w);
+                let near = [
+                    (x > 0).then(|| n - 1),
+                    (x + 1 < w).then(|| n + 1),
+                    (y > 0).then(|| n - w),
+                    (y + 1 < h).then(|| n + w),
+                ];
+                for q in near.into_iter().flatten() {
+                    if !seen[q] && m.data[q] > 0.0 {
+                        seen[q] = true;
+                        stack.push(q);
+                    }
+                }
+            }
+        }
+        count
+    }
+
+    /// Two horns joined by a thin neck and a small third part, in the disc head of [`head`].
+    fn horns() -> (Volume, Volume, Volume) {
+        // Tissue (100) outside the brain disc too: a large inward offset pulls tissue from up
+        // to `R` plus the offset outside the ventricles, here beyond the small disc's edge.
+        let (mut img, _, b) = head();
+        img.data.iter_mut().for_each(|v| *v = 100.0);
+        let mut v = b.with_data(vec![0.0; b.len()]);
+        for y in 0..96 {
+            for x in 0..96 {
+                let (fx, fy) = (x as f64 - 48.0, y as f64 - 44.0);
+                let horn = |cx: f64| (fx - cx).powi(2) + fy * fy < 36.0;
+                let neck = fx.abs() < 6.0 && fy.abs() < 1.0;
+                let small = (fx).powi(2) + (y as f64 - 62.0).powi(2) < 9.0;
+                if horn(-7.0) || horn(7.0) || neck || small {
+                    v.set(x, y, 0, 1.0);
+                    img.set(x, y, 0, 20.0);
+                }
+            }
+        }
+        (img, v, b)
+    }
+
+    /// Shrink, septum and collapse: the area halves and more, the neck opens (two parts from
+    /// one), the small part is gone; the image keeps agreeing with its truth at the halfway
+    /// threshold.
+    #[test]
+    fn a_shrink_opens_the_septum_and_a_horn_collapses() {
+        let (img, v, b) = horns();
+        assert_eq!(parts(&v), 2);
+        let p = PhantomParams {
+            times: 4,
+            enlarge: 1.0,
+            brain_growth: 0.0,
+            shrink: 1.0,
+            septa: vec![[48, 44, 0]],
+            collapse: vec![[48, 62, 0]],
+            ..Default::default()
+        };
+        let s = phantom(&img, &v, &b, &p).unwrap();
+        let n: Vec<usize> = s.iter().map(|x| parts(&x.ventricles)).collect();
+        assert_eq!(n[0], 2, "{n:?}");
+        assert_eq!(n[3], 2, "{n:?}");
+        // The two left at the end are the horns: nothing near the small part's centre.
+        assert_eq!(s[3].coverage.get(48, 62, 0), 0.0);
+        assert_eq!(s[3].coverage.get(48, 44, 0), 0.0);
+        assert!(s[3].coverage.get(41, 44, 0) == 1.0 && s[3].coverage.get(55, 44, 0) == 1.0);
+        let area: Vec<f64> = s.iter().map(|x| x.ventricle_coverage).collect();
+        assert!(area[3] < 0.5 * area[0], "{area:?}");
+        assert!(area.windows(2).all(|w| w[1] < w[0]), "{area:?}");
+        // Levels: CSF 20, tissue 100; the halfway threshold (at or below) recovers the true
+        // masks (coverage at least 1/2).
+        assert_eq!((s[0].csf, s[0].tissue), (20.0, 100.0));
+        for scan in &s {
+            let diff = scan
+                .image
+                .data
+                .iter()
+                .zip(&scan.ventricles.data)
+                .zip(&scan.brain.data)
+                .filter(|((&i, &m), &br)| br > 0.0 && (i <= 60.0) != (m > 0.0))
+                .count();
+            assert!(diff <= 2, "{diff} voxels differ");
+        }
+        let bad = PhantomParams {
+            collapse: vec![[5, 5, 0]],
+            ..p
+        };
+        assert!(phantom(&img, &v, &b, &bad).is_err());
+    }
+
     #[test]
     fn bad_masks_and_parameters_are_refused() {
         let (img, v, b) = head();
