@@ -3,6 +3,7 @@
 
 use super::{cell_det, is_inverted, jacobian, simplex::Dimension, Dim, Point, UnionFind};
 use crate::error::MeshError;
+use rayon::prelude::*;
 
 /// A conforming simplicial mesh: triangles in 2D, tetrahedra in 3D.
 ///
@@ -184,21 +185,37 @@ where
             first_negative: None,
             first_degenerate: None,
         };
-        for c in 0..self.n_cells() {
-            let x = self.cell_points(c);
-            let det = <Dim<D>>::det(&jacobian(&x[..D + 1]));
-            let mut h2: f64 = 0.0;
-            for e in <Dim<D>>::EDGES {
-                h2 = h2.max((x[e[0]] - x[e[1]]).norm_squared());
-            }
-            if det.abs() <= 1e-14 * h2.powf(D as f64 / 2.0) {
-                o.degenerate += 1;
-                o.first_degenerate.get_or_insert(c);
-            } else if det > 0.0 {
-                o.positive += 1;
-            } else {
-                o.negative += 1;
-                o.first_negative.get_or_insert(c);
+        // Per cell, in parallel: 0 positive, 1 negative, 2 degenerate; counted in order below.
+        let class: Vec<u8> = (0..self.n_cells())
+            .into_par_iter()
+            .with_min_len(4096)
+            .map(|c| {
+                let x = self.cell_points(c);
+                let det = <Dim<D>>::det(&jacobian(&x[..D + 1]));
+                let mut h2: f64 = 0.0;
+                for e in <Dim<D>>::EDGES {
+                    h2 = h2.max((x[e[0]] - x[e[1]]).norm_squared());
+                }
+                if det.abs() <= 1e-14 * h2.sqrt().powi(D as i32) {
+                    2
+                } else if det > 0.0 {
+                    0
+                } else {
+                    1
+                }
+            })
+            .collect();
+        for (c, k) in class.into_iter().enumerate() {
+            match k {
+                0 => o.positive += 1,
+                1 => {
+                    o.negative += 1;
+                    o.first_negative.get_or_insert(c);
+                }
+                _ => {
+                    o.degenerate += 1;
+                    o.first_degenerate.get_or_insert(c);
+                }
             }
         }
         o
@@ -232,20 +249,8 @@ where
     /// shared by two cells of different regions (interfaces, listed once). Each is oriented
     /// outward from its cell (from the first of the two cells for an interface).
     pub fn boundary_facets(&self) -> Vec<u32> {
-        // Sort all facets by their sorted vertex triple; runs of length one are boundary.
-        let mut all: Vec<([u32; 3], u32, u8)> = Vec::with_capacity(self.n_cells() * (D + 1));
-        for c in 0..self.n_cells() {
-            let cell = self.cell(c);
-            for (f, local) in <Dim<D>>::FACETS.iter().enumerate() {
-                let mut key = [u32::MAX; 3];
-                for (k, &i) in local.iter().enumerate() {
-                    key[k] = cell[i];
-                }
-                key[..D].sort_unstable();
-                all.push((key, c as u32, f as u8));
-            }
-        }
-        all.sort_unstable();
+        // All facets sorted by their sorted vertex triple; runs of length one are boundary.
+        let all = super::facets::sorted_facets::<D>(&self.cells);
         let mut out = Vec::new();
         let mut i = 0;
         while i < all.len() {

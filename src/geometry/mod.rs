@@ -5,6 +5,7 @@
 //! few formulas that differ between the two dimensions live in one small trait,
 //! [`Dimension`], implemented for [`Dim<2>`] and [`Dim<3>`]; everything else is written once.
 
+mod facets;
 mod mesh;
 mod simplex;
 mod surface;
