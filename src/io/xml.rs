@@ -7,6 +7,7 @@
 use base64::Engine;
 use quick_xml::events::{BytesStart, Event};
 use rayon::prelude::*;
+use std::borrow::Cow;
 use std::collections::HashMap;
 use std::io::Read;
 
@@ -24,7 +25,11 @@ impl Values {
     pub fn into_f64(self) -> Vec<f64> {
         match self {
             Values::F(v) => v,
-            Values::I(v) => v.into_iter().map(|x| x as f64).collect(),
+            Values::I(v) => v
+                .into_par_iter()
+                .with_min_len(1 << 14)
+                .map(|x| x as f64)
+                .collect(),
         }
     }
     /// The values as integers (floats must be whole numbers).
@@ -110,14 +115,15 @@ struct Encoding {
     zlib: bool,
 }
 
-struct Pending {
+/// A `DataArray` being read; its text borrows the file's bytes unless it came in several pieces.
+struct Pending<'a> {
     section: String,
     name: String,
     ty: String,
     ncomp: usize,
     format: String,
     offset: Option<usize>,
-    text: Vec<u8>,
+    text: Cow<'a, [u8]>,
 }
 
 fn attrs(e: &BytesStart) -> Result<HashMap<String, String>, String> {
@@ -161,8 +167,8 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<XmlFile, String> {
         match ev {
             Event::Start(ref e) => p.start(e, false)?,
             Event::Empty(ref e) => p.start(e, true)?,
-            Event::Text(t) => p.text(&t),
-            Event::CData(t) => p.text(&t),
+            Event::Text(t) => p.text(t.into_inner()),
+            Event::CData(t) => p.text(t.into_inner()),
             Event::End(e) => p.end(e.name().as_ref())?,
             Event::Eof => break,
             _ => {}
@@ -173,7 +179,7 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<XmlFile, String> {
 
 /// The state of [`parse`] between XML events.
 #[derive(Default)]
-struct Parser {
+struct Parser<'a> {
     file: XmlFile,
     enc: Encoding,
     seen_root: bool,
@@ -182,12 +188,12 @@ struct Parser {
     /// The names of the open elements.
     stack: Vec<String>,
     /// The `DataArray` being read.
-    pending: Option<Pending>,
+    pending: Option<Pending<'a>>,
     /// Arrays whose data is in the `<AppendedData>` block.
-    deferred: Vec<Pending>,
+    deferred: Vec<Pending<'a>>,
 }
 
-impl Parser {
+impl<'a> Parser<'a> {
     /// An opening (or empty) element.
     fn start(&mut self, e: &BytesStart, is_empty: bool) -> Result<(), String> {
         let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
@@ -226,10 +232,14 @@ impl Parser {
 
     /// Text or CDATA: data only directly inside a `DataArray` (VTK nests `<InformationKey>`s
     /// there).
-    fn text(&mut self, t: &[u8]) {
+    fn text(&mut self, t: Cow<'a, [u8]>) {
         if self.stack.last().is_some_and(|n| n == "DataArray") {
             if let Some(p) = self.pending.as_mut() {
-                p.text.extend_from_slice(t);
+                if p.text.is_empty() {
+                    p.text = t;
+                } else {
+                    p.text.to_mut().extend_from_slice(&t);
+                }
             }
         }
     }
@@ -304,9 +314,12 @@ impl Encoding {
     }
 }
 
-impl Pending {
+impl Pending<'_> {
     /// A `DataArray` of `section` from its attributes, before its data.
-    fn of_attributes(section: String, a: &HashMap<String, String>) -> Result<Pending, String> {
+    fn of_attributes<'a>(
+        section: String,
+        a: &HashMap<String, String>,
+    ) -> Result<Pending<'a>, String> {
         let ncomp = match a.get("NumberOfComponents") {
             None => 1,
             Some(s) => s.trim().parse().ok().filter(|&n| n > 0).ok_or_else(|| {
@@ -332,7 +345,7 @@ impl Pending {
             ncomp,
             format,
             offset,
-            text: Vec::new(),
+            text: Cow::Borrowed(&[]),
         })
     }
 }
@@ -341,11 +354,11 @@ fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
     memchr::memmem::find(hay, needle)
 }
 
-fn finish_array(
-    p: Pending,
+fn finish_array<'a>(
+    p: Pending<'a>,
     enc: Encoding,
     file: &mut XmlFile,
-    deferred: &mut Vec<Pending>,
+    deferred: &mut Vec<Pending<'a>>,
 ) -> Result<(), String> {
     let values = match p.format.as_str() {
         "ascii" => parse_ascii(&p.text, &p.ty, &p.name)?,
@@ -382,7 +395,7 @@ fn check_tuples(v: &Values, ncomp: usize, name: &str) -> Result<(), String> {
 
 fn read_appended(
     app: &[u8],
-    deferred: Vec<Pending>,
+    deferred: Vec<Pending<'_>>,
     enc: Encoding,
     file: &mut XmlFile,
 ) -> Result<(), String> {
@@ -428,7 +441,8 @@ fn read_appended(
                 });
             let raw =
                 decode_base64(&data[off..end]).map_err(|e| format!("array '{}': {e}", p.name))?;
-            unpack(&raw, enc).map_err(|e| format!("array '{}': {e}", p.name))?
+            let data = unpack(&raw, enc).map_err(|e| format!("array '{}': {e}", p.name))?;
+            Cow::Owned(data.into_owned())
         } else {
             unpack(&data[off..], enc).map_err(|e| format!("array '{}': {e}", p.name))?
         };
@@ -449,7 +463,10 @@ fn read_appended(
 fn decode_base64(text: &[u8]) -> Result<Vec<u8>, String> {
     let text = text.trim_ascii();
     // Copy without whitespace only when there is whitespace inside (line-wrapped data).
-    let clean: std::borrow::Cow<[u8]> = if text.iter().any(|b| b.is_ascii_whitespace()) {
+    let spaced = text
+        .par_chunks(1 << 16)
+        .any(|c| c.iter().any(|b| b.is_ascii_whitespace()));
+    let clean: Cow<[u8]> = if spaced {
         text.iter()
             .copied()
             .filter(|b| !b.is_ascii_whitespace())
@@ -510,9 +527,9 @@ fn read_uint(b: &[u8], at: usize, enc: Encoding) -> Result<usize, String> {
     usize::try_from(v).map_err(|_| "header size out of range".to_string())
 }
 
-/// Strips the binary header: `[nbytes] data` uncompressed, `[nblocks, block, last, sizes..]
-/// blocks` with zlib.
-fn unpack(b: &[u8], enc: Encoding) -> Result<Vec<u8>, String> {
+/// Strips the binary header: `[nbytes] data` uncompressed (borrowed from `b`), `[nblocks,
+/// block, last, sizes..] blocks` with zlib.
+fn unpack(b: &[u8], enc: Encoding) -> Result<Cow<'_, [u8]>, String> {
     let w: usize = if enc.header64 { 8 } else { 4 };
     if !enc.zlib {
         let n = read_uint(b, 0, enc)?;
@@ -522,7 +539,7 @@ fn unpack(b: &[u8], enc: Encoding) -> Result<Vec<u8>, String> {
                 b.len().saturating_sub(w)
             )
         })?;
-        return Ok(data.to_vec());
+        return Ok(Cow::Borrowed(data));
     }
     let nblocks = read_uint(b, 0, enc)?;
     let block = read_uint(b, w, enc)?;
@@ -568,7 +585,7 @@ fn unpack(b: &[u8], enc: Encoding) -> Result<Vec<u8>, String> {
             Ok(out)
         })
         .collect::<Result<_, String>>()?;
-    Ok(blocks.concat())
+    Ok(Cow::Owned(blocks.concat()))
 }
 
 fn type_size(ty: &str) -> Option<usize> {
@@ -592,7 +609,8 @@ fn convert(b: &[u8], ty: &str, big: bool, name: &str) -> Result<Values, String> 
     macro_rules! conv {
         ($t:ty, $variant:ident, $to:ty) => {
             Values::$variant(
-                b.chunks_exact(size)
+                b.par_chunks_exact(size)
+                    .with_min_len(1 << 14)
                     .map(|c| {
                         // chunks_exact yields slices of exactly `size` bytes.
                         let a: [u8; std::mem::size_of::<$t>()] = c.try_into().unwrap_or_default();
