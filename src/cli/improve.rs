@@ -27,6 +27,9 @@ pub struct Args {
     /// Feasible Newton stops at the first iteration with |f_{k-1} - f_k| / f_k < tol.
     #[arg(long, default_value_t = ImproveOptions::default().tol)]
     pub tol: f64,
+    /// What --tol applies to: relative, or Mesquite's successive-improvement.
+    #[arg(long, value_enum, default_value_t)]
+    pub stop: crate::quality::StoppingRule,
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
@@ -54,6 +57,7 @@ pub fn run(args: Args) -> Result<()> {
     let ext = output_kind(&args.output)?;
     let mut improver = Improver::new(args.method);
     improver.newton.tol = args.tol;
+    improver.newton.stop = args.stop;
     match read_mesh(&args.input, &ReadOptions::default())? {
         AnyMesh::D2(m) => run_d(m, &improver, &args, ext),
         AnyMesh::D3(m) => run_d(m, &improver, &args, ext),

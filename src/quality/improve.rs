@@ -2,7 +2,7 @@
 //! and the worst-cell pattern search as asked, and [`step_hook`] turns it into the per-step hook
 //! of the FEMWARP step control (Algorithm 1, line 23).
 
-use super::newton::{feasible_newton, NewtonOptions, NewtonReport};
+use super::newton::{feasible_newton, NewtonOptions, NewtonReport, StoppingRule};
 use super::pattern_search::{pattern_search, PatternSearchOptions, PatternSearchReport};
 use super::untangle::{untangle, UntangleOptions, UntangleReport};
 use super::QualityError;
@@ -49,8 +49,11 @@ impl std::str::FromStr for Method {
 pub struct ImproveOptions {
     /// What to run.
     pub method: Method,
-    /// Feasible Newton stops when the relative change of the objective falls below this.
+    /// The tolerance of feasible Newton's stopping rule.
     pub tol: f64,
+    /// Feasible Newton's stopping rule: the relative change of the objective below `tol`
+    /// (default), or Mesquite's successive improvement.
+    pub stop: StoppingRule,
     /// With [`Method::All`], the pattern search runs when the worst cell's inverse mean ratio
     /// is above this.
     pub ps_threshold: f64,
@@ -61,6 +64,7 @@ impl Default for ImproveOptions {
         ImproveOptions {
             method: Method::All,
             tol: NewtonOptions::default().tol,
+            stop: StoppingRule::default(),
             ps_threshold: 3.0,
         }
     }
@@ -71,6 +75,7 @@ impl ImproveOptions {
     pub fn improver(&self) -> Improver {
         let mut i = Improver::new(self.method);
         i.newton.tol = self.tol;
+        i.newton.stop = self.stop;
         i.ps_threshold = Some(self.ps_threshold);
         i
     }

@@ -17,7 +17,7 @@ pub mod untangle;
 
 pub use improve::{hook_from_arg, step_hook, ImproveOptions, ImproveReport, Improver, Method};
 pub use metric::{inverse_mean_ratio, inverse_mean_ratio_gradient, CellQuality};
-pub use newton::{feasible_newton, NewtonOptions, NewtonReport, Termination};
+pub use newton::{feasible_newton, NewtonOptions, NewtonReport, StoppingRule, Termination};
 pub use objective::{
     cell_q2, cell_q2_hessian, objective, objective_all_cells, CellHessian, Objective,
 };

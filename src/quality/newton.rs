@@ -4,11 +4,37 @@
 //! Armijo backtracking line search that rejects every trial point with an inverted or
 //! degenerate cell. Prescribed vertices never move and `f` never increases.
 
-use super::objective::{cell_q2_hessian_into, chunked_sum, CellHessian, Objective, Reference};
+use super::objective::{
+    cell_q2_hessian_into, chunked_sum, CellHessian, Objective, Reference, CHUNK,
+};
 use super::QualityError;
 use crate::geometry::{Dim, Dimension, Jacobian, Mesh, Point};
 use crate::Result;
 use rayon::prelude::*;
+
+/// When feasible Newton stops on the progress of the objective.
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum StoppingRule {
+    /// The relative change: stop at `|f_{k-1} - f_k| / f_k < tol` (the paper's rule).
+    #[default]
+    Relative,
+    /// Mesquite's successive improvement: stop at `f_{k-1} - f_k <= tol (f_0 - f_k)`, the
+    /// last step's gain small against the gain so far; a comparison with Mesquite then stops
+    /// where Mesquite stops.
+    SuccessiveImprovement,
+}
+
+impl StoppingRule {
+    /// Whether the step from `prev` to `f` (from `f0` at the start) ends the iteration.
+    pub fn stops(self, f0: f64, prev: f64, f: f64, tol: f64) -> bool {
+        match self {
+            StoppingRule::Relative => (prev - f).abs() / f < tol,
+            StoppingRule::SuccessiveImprovement => prev - f <= tol * (f0 - f),
+        }
+    }
+}
 
 /// Parameters of [`feasible_newton`]; the defaults are Mesquite's `FeasibleNewton` constants.
 /// The line-search factors 0.8 (insufficient decrease) and 0.25 (infeasible point) reproduce
@@ -16,8 +42,10 @@ use rayon::prelude::*;
 /// more iterations and on the cube stopped early, 9e-5 above Mesquite's optimum.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NewtonOptions {
-    /// Stop at the first iteration with `|f_{k-1} - f_k| / f_k < tol` (the paper: 1e-6).
+    /// The tolerance of the stopping rule (the paper: 1e-6).
     pub tol: f64,
+    /// Which test of the objective's progress `tol` applies to.
+    pub stop: StoppingRule,
     /// Stop when the gradient norm falls below this.
     pub gradient_tol: f64,
     /// Iteration limit.
@@ -40,6 +68,7 @@ impl Default for NewtonOptions {
     fn default() -> Self {
         NewtonOptions {
             tol: 1e-6,
+            stop: StoppingRule::Relative,
             gradient_tol: 1e-12,
             max_iterations: 200,
             cg_max_iterations: 50,
@@ -55,7 +84,7 @@ impl Default for NewtonOptions {
 /// Why the optimizer stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Termination {
-    /// The relative change of `f` fell below `tol`.
+    /// The stopping rule on the progress of `f` was met.
     Converged,
     /// The gradient norm fell below `gradient_tol`.
     SmallGradient,
@@ -444,23 +473,33 @@ where
         Some(sum * inv_n)
     }
 
-    /// `y = H x`, row by row in parallel, each row's blocks summed by increasing column.
+    /// `y = H x` and `x . y` in one pass: rows in parallel chunks of [`CHUNK`], each row's
+    /// blocks summed by increasing column, the dot product summed as [`dot`] sums it (the same
+    /// bits).
     #[inline(never)]
-    fn apply(&self, x: &[Point<D>], y: &mut [Point<D>]) {
-        y.par_iter_mut()
-            .with_min_len(1024)
+    fn apply_dot(&self, x: &[Point<D>], y: &mut [Point<D>]) -> f64 {
+        let parts: Vec<f64> = y
+            .par_chunks_mut(CHUNK)
             .enumerate()
-            .for_each(|(r, yr)| {
-                let row = |start: &[u32]| start[r] as usize..start[r + 1] as usize;
-                let mut acc = Point::<D>::zeros();
-                for k in row(&self.lower_start) {
-                    acc += self.lower[k] * x[self.lower_col[k] as usize];
+            .with_min_len(CG_MIN_CHUNKS)
+            .map(|(k, yc)| {
+                let r0 = k * CHUNK;
+                for (i, yr) in yc.iter_mut().enumerate() {
+                    let r = r0 + i;
+                    let row = |start: &[u32]| start[r] as usize..start[r + 1] as usize;
+                    let mut acc = Point::<D>::zeros();
+                    for k in row(&self.lower_start) {
+                        acc += self.lower[k] * x[self.lower_col[k] as usize];
+                    }
+                    for k in row(&self.upper_start) {
+                        acc += self.upper[k] * x[self.upper_col[k] as usize];
+                    }
+                    *yr = acc;
                 }
-                for k in row(&self.upper_start) {
-                    acc += self.upper[k] * x[self.upper_col[k] as usize];
-                }
-                *yr = acc;
-            });
+                chunk_dot(&x[r0..r0 + yc.len()], yc)
+            })
+            .collect();
+        parts.into_iter().sum()
     }
 
     /// The block-diagonal preconditioner: the inverse of each `D x D` diagonal block where it
@@ -487,12 +526,58 @@ where
     }
 }
 
+/// Chunks of [`CHUNK`] rows that a conjugate gradient pass hands to one task at least: a chunk
+/// is a few microseconds of work, less than waking another thread costs (far less on a loaded
+/// machine), so meshes of a few thousand vertices run each pass in place. The sums do not depend
+/// on it (they add the chunks in order).
+const CG_MIN_CHUNKS: usize = 4;
+
+/// `a . b` over one chunk, in order.
+#[inline]
+fn chunk_dot<const D: usize>(a: &[Point<D>], b: &[Point<D>]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x.dot(y)).sum()
+}
+
 /// `a . b`, summed in fixed chunks so it does not depend on the thread count.
 fn dot<const D: usize>(a: &[Point<D>], b: &[Point<D>]) -> f64 {
-    chunked_sum(a.len(), |r| {
-        Some(a[r.clone()].iter().zip(&b[r]).map(|(x, y)| x.dot(y)).sum())
-    })
-    .unwrap_or(0.0)
+    chunked_sum(a.len(), |r| Some(chunk_dot(&a[r.clone()], &b[r]))).unwrap_or(0.0)
+}
+
+/// One conjugate gradient update in one parallel pass over chunks of [`CHUNK`]: `d += alpha p`,
+/// `r -= alpha w`, `z = P r`; returns `(r . r, r . z)`, summed as [`dot`] sums them (the same
+/// bits as the separate loops).
+#[allow(clippy::too_many_arguments)]
+fn cg_update<const D: usize>(
+    alpha: f64,
+    p: &[Point<D>],
+    w: &[Point<D>],
+    pre: &[Jacobian<D>],
+    d: &mut [Point<D>],
+    r: &mut [Point<D>],
+    z: &mut [Point<D>],
+) -> (f64, f64) {
+    let parts: Vec<(f64, f64)> = d
+        .par_chunks_mut(CHUNK)
+        .zip(r.par_chunks_mut(CHUNK))
+        .zip(z.par_chunks_mut(CHUNK))
+        .enumerate()
+        .with_min_len(CG_MIN_CHUNKS)
+        .map(|(k, ((dc, rc), zc))| {
+            let r0 = k * CHUNK;
+            for (i, (di, ri)) in dc.iter_mut().zip(rc.iter_mut()).enumerate() {
+                *di += p[r0 + i] * alpha;
+                *ri -= w[r0 + i] * alpha;
+            }
+            for (i, (zi, ri)) in zc.iter_mut().zip(rc.iter()).enumerate() {
+                *zi = pre[r0 + i] * ri;
+            }
+            (chunk_dot(rc, rc), chunk_dot(rc, zc))
+        })
+        .collect();
+    (
+        parts.iter().map(|p| p.0).sum(),
+        parts.iter().map(|p| p.1).sum(),
+    )
 }
 
 /// Preconditioned conjugate gradients for `H d = -g` from `d = 0`, stopped at `cg_tol |g|`, at
@@ -512,7 +597,7 @@ where
     let pre = h.preconditioner();
     let precondition = |r: &[Point<D>], z: &mut [Point<D>]| {
         z.par_iter_mut()
-            .with_min_len(4096)
+            .with_min_len(CG_MIN_CHUNKS * CHUNK)
             .enumerate()
             .for_each(|(i, zi)| *zi = pre[i] * r[i]);
     };
@@ -528,8 +613,7 @@ where
     let mut it = 0;
     while norm_r > stop && it < opts.cg_max_iterations {
         it += 1;
-        h.apply(&p, &mut w);
-        let curv = dot(&p, &w);
+        let curv = h.apply_dot(&p, &mut w);
         if curv <= 0.0 || !curv.is_finite() {
             if it == 1 {
                 d.copy_from_slice(&p);
@@ -537,21 +621,12 @@ where
             break;
         }
         let alpha = rz / curv;
-        d.par_iter_mut()
-            .zip(r.par_iter_mut())
-            .with_min_len(4096)
-            .enumerate()
-            .for_each(|(i, (di, ri))| {
-                *di += p[i] * alpha;
-                *ri -= w[i] * alpha;
-            });
-        norm_r = dot(&r, &r).sqrt();
-        precondition(&r, &mut z);
-        let rz_new = dot(&r, &z);
+        let (rr, rz_new) = cg_update(alpha, &p, &w, &pre, d, &mut r, &mut z);
+        norm_r = rr.sqrt();
         let beta = rz_new / rz;
         rz = rz_new;
         p.par_iter_mut()
-            .with_min_len(4096)
+            .with_min_len(CG_MIN_CHUNKS * CHUNK)
             .enumerate()
             .for_each(|(i, pi)| *pi = z[i] + *pi * beta);
     }
@@ -706,9 +781,9 @@ where
             };
             report.iterations += 1;
             report.history.push(fnew);
-            let rel = (f - fnew).abs() / fnew;
+            let done = opts.stop.stops(f0, f, fnew, opts.tol);
             f = fnew;
-            if rel < opts.tol {
+            if done {
                 report.termination = Termination::Converged;
                 break;
             }
@@ -770,6 +845,32 @@ mod tests {
             h3.iter().map(|f| f.to_bits()).collect::<Vec<_>>()
         );
         assert!(p1 == p3);
+    }
+
+    #[test]
+    fn each_stopping_rule_stops_at_its_first_satisfied_step() {
+        let mesh = jittered_square(30, 0.3, 5);
+        for (stop, tol) in [
+            (StoppingRule::Relative, 1e-6),
+            (StoppingRule::SuccessiveImprovement, 1e-4),
+            (StoppingRule::SuccessiveImprovement, 1e-6),
+        ] {
+            let mut m = mesh.clone();
+            let opts = NewtonOptions {
+                tol,
+                stop,
+                ..NewtonOptions::default()
+            };
+            let r = feasible_newton(&mut m, &opts).unwrap();
+            assert_eq!(r.termination, Termination::Converged, "{stop:?} {tol}");
+            let h = &r.history;
+            let k = h.len() - 1;
+            assert_eq!(k, r.iterations);
+            assert!(stop.stops(h[0], h[k - 1], h[k], tol));
+            for i in 1..k {
+                assert!(!stop.stops(h[0], h[i - 1], h[i], tol), "{stop:?} at {i}");
+            }
+        }
     }
 
     #[test]

@@ -347,14 +347,16 @@ where
 /// Chunk length of the parallel reductions: fixed, so sums are the same for any thread count.
 pub(crate) const CHUNK: usize = 2048;
 
-/// `sum f(range)` over `0..n` cut into [`CHUNK`]-long ranges evaluated in parallel and added in
-/// order, so the result does not depend on the number of threads; `None` if any part is `None`.
+/// `sum f(range)` over `0..n` cut into [`CHUNK`]-long ranges evaluated in parallel (two at least
+/// per task: one is too little work to hand to another thread) and added in order, so the
+/// result does not depend on the number of threads; `None` if any part is `None`.
 pub(crate) fn chunked_sum(
     n: usize,
     f: impl Fn(std::ops::Range<usize>) -> Option<f64> + Sync,
 ) -> Option<f64> {
     let parts: Vec<Option<f64>> = (0..n.div_ceil(CHUNK))
         .into_par_iter()
+        .with_min_len(2)
         .map(|k| f(k * CHUNK..((k + 1) * CHUNK).min(n)))
         .collect();
     parts.into_iter().sum()
