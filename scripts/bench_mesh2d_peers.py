@@ -34,8 +34,10 @@ def load_csv(path):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="only the 100k case")
+    ap.add_argument("--binary", help="an already built mesh2d bench binary to run instead of cargo bench")
     args = ap.parse_args()
-    cmd = ["cargo", "bench", "--bench", "mesh2d", "--"] + (["--quick"] if args.quick else [])
+    quick = ["--quick"] if args.quick else []
+    cmd = [args.binary] + quick if args.binary else ["cargo", "bench", "--bench", "mesh2d", "--"] + quick
     out = subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, text=True).stdout
     results = [json.loads(l) for l in out.splitlines() if l.startswith("{")]
     print("| case | boundary | ventrack verts | cells | time s | Triangle switches | verts | cells | time s | time ratio | time per cell ratio | avg imr ventrack/Triangle |")
