@@ -171,7 +171,9 @@ where
     );
     let tracking = track(scans, &s.config(), &mut sink)?;
     let rows = ventricle_volumes(subject, &tracking);
-    publish(subject, &s.output, dir, &tracking.record)?;
+    let meshes = sink.inner.time_meshes().to_vec();
+    drop(sink);
+    publish(subject, &s.output, dir, &meshes)?;
     Ok(rows)
 }
 
@@ -219,43 +221,48 @@ where
     }
 }
 
-/// Moves a finished run's per-session meshes and boundaries, its report and its record into
-/// the BIDS names, writes the series, and removes the staging folder.
+/// Links a finished run's per-session meshes and boundaries, and moves its report, record and
+/// log, into the BIDS names; writes the series; removes the staging folder. `meshes` is the
+/// mesh file (relative to the staging folder) at every scan time, with its time.
 fn publish(
     subject: &Subject,
     staging: &Path,
     dir: &Path,
-    record: &crate::io::record::Record,
+    meshes: &[(f64, String)],
 ) -> Result<()> {
     let sub = &subject.label;
-    let mut meshes = Vec::new();
+    let mut series = Vec::new();
     let mut boundaries = Vec::new();
-    for (t, (ses, row)) in subject.sessions.iter().zip(&record.times).enumerate() {
+    for (t, (ses, (time, mesh))) in subject.sessions.iter().zip(meshes).enumerate() {
         let anat = dir.join(format!("ses-{}", ses.label)).join("anat");
         for (from, what, list) in [
-            (format!("time_{t:03}.vtu"), "mesh.vtu", &mut meshes),
-            (
-                format!("boundary_{t:03}.vtp"),
-                "boundary.vtp",
-                &mut boundaries,
-            ),
+            (mesh.clone(), "mesh.vtu", &mut series),
+            (format!("boundary_{t:03}.vtp"), "boundary.vtp", &mut boundaries),
         ] {
             let to = session_file(&anat, sub, &ses.label, what);
-            rename(&staging.join(from), &to)?;
-            list.push((row.time, relative(dir, &to)));
+            link(&staging.join(from), &to)?;
+            list.push((*time, relative(dir, &to)));
         }
     }
-    io::write_pvd(&subject_file(dir, sub, "series.pvd"), &meshes)?;
+    io::write_pvd(&subject_file(dir, sub, "series.pvd"), &series)?;
     io::write_pvd(&subject_file(dir, sub, "boundary.pvd"), &boundaries)?;
     for (from, what) in [("report.md", "report.md"), ("quality.json", "quality.json")] {
-        rename(&staging.join(from), &subject_file(dir, sub, what))?;
+        link(&staging.join(from), &subject_file(dir, sub, what))?;
     }
-    rename(&staging.join("log.txt"), &dir.join("log.txt"))?;
+    link(&staging.join("log.txt"), &dir.join("log.txt"))?;
     std::fs::remove_dir_all(staging).map_err(|e| Error::io(staging, e))
 }
 
-fn rename(from: &Path, to: &Path) -> Result<()> {
-    std::fs::rename(from, to).map_err(|e| Error::io(from, e))
+/// `to` becomes `from`'s content: a hard link (no copy; one step file can be the mesh of two
+/// times), or a copy where the file system has no links. An older `to` is replaced.
+fn link(from: &Path, to: &Path) -> Result<()> {
+    if to.exists() {
+        std::fs::remove_file(to).map_err(|e| Error::io(to, e))?;
+    }
+    if std::fs::hard_link(from, to).is_ok() {
+        return Ok(());
+    }
+    std::fs::copy(from, to).map(|_| ()).map_err(|e| Error::io(from, e))
 }
 
 /// `path` relative to `dir`, with `/` separators (as `.pvd` files reference their parts).

@@ -93,6 +93,12 @@ impl OutputFolder {
         &self.out
     }
 
+    /// The mesh file (relative to the folder) at every scan time reached so far, with its
+    /// time: the initial mesh, then the improved mesh of each time's last step.
+    pub fn time_meshes(&self) -> &[(f64, String)] {
+        &self.at_times
+    }
+
     fn write_series(&self) -> Result<()> {
         io::write_pvd(&self.out.join("series.pvd"), &self.series)?;
         io::write_pvd(&self.out.join("deformed.pvd"), &self.deformed)?;
