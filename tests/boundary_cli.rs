@@ -60,10 +60,11 @@ fn three_times_same_count_and_order() {
         assert_eq!(rows.len(), 100);
         let (cx, cy, rx, ry) = shapes[t];
         for (i, r) in rows.iter().enumerate() {
-            assert_eq!(r[0] as usize, i);
+            // id, loop, x, y: one loop.
+            assert_eq!((r[0] as usize, r[1]), (i, 0.0));
             // On the ellipse up to the half-voxel staircase of a mask. PNG rows run downward:
             // the reader puts world y upward from the bottom row (76 rows).
-            let q = ((r[1] - cx) / rx).powi(2) + ((r[2] - (75.0 - cy)) / ry).powi(2);
+            let q = ((r[2] - cx) / rx).powi(2) + ((r[3] - (75.0 - cy)) / ry).powi(2);
             assert!((q.sqrt() - 1.0).abs() < 0.06, "time {t} vertex {i}: {q}");
         }
     }
@@ -73,7 +74,7 @@ fn three_times_same_count_and_order() {
         let area: f64 = (0..n)
             .map(|i| {
                 let (p, q) = (&rows[i], &rows[(i + 1) % n]);
-                0.5 * (p[1] * q[2] - q[1] * p[2])
+                0.5 * (p[2] * q[3] - q[2] * p[3])
             })
             .sum();
         assert!(area > 0.0, "{area}");
@@ -81,12 +82,24 @@ fn three_times_same_count_and_order() {
     let mv = read_csv(&out.join("movement_000_001.csv"));
     assert_eq!(mv.len(), 100);
     for (i, r) in mv.iter().enumerate() {
-        let d = ((b[1][i][1] - b[0][i][1]).powi(2) + (b[1][i][2] - b[0][i][2]).powi(2)).sqrt();
+        let d = ((b[1][i][2] - b[0][i][2]).powi(2) + (b[1][i][3] - b[0][i][3]).powi(2)).sqrt();
         assert!((r[3] - d).abs() < 1e-9);
         assert!(d < 5.0, "vertex {i} moved {d}");
     }
     let vtp = std::fs::read_to_string(out.join("boundary_002.vtp")).unwrap();
     assert!(vtp.contains("NumberOfLines=\"100\""));
+    // The boundary CSV is what `ventrack mesh --boundary` reads.
+    let mesh = out.join("mesh.vtu");
+    let (code, _, stderr) = ventrack(&[
+        "mesh",
+        "--boundary",
+        s(&out.join("boundary_000.csv")),
+        "-o",
+        s(&mesh),
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(mesh.exists());
 }
 
 #[test]

@@ -109,7 +109,7 @@ fn segments_a_dicom_series_folder_in_hounsfield_units() {
         series.to_str().unwrap(),
         "--threshold",
         "20",
-        "--seed",
+        "--seed-voxel",
         "5,4,2",
         "--out",
         out.to_str().unwrap(),

@@ -30,9 +30,9 @@ fn segments_the_mni_slice_with_seeds_and_a_brain_mask() {
         "100",
         "--connectivity",
         "8",
-        "--seed",
+        "--seed-voxel",
         "80,127",
-        "--seed",
+        "--seed-voxel",
         "116,127",
         "--out",
         s(&out),
@@ -151,7 +151,7 @@ fn bad_input_exits_2_naming_the_file_and_the_problem() {
             &inp,
             "--threshold",
             "100",
-            "--seed",
+            "--seed-voxel",
             "500,3",
             "--out",
             &outs,
@@ -165,7 +165,7 @@ fn bad_input_exits_2_naming_the_file_and_the_problem() {
             &inp,
             "--threshold",
             "100",
-            "--seed",
+            "--seed-voxel",
             "98,60",
             "--out",
             &outs,
@@ -227,9 +227,9 @@ fn phantom_writes_a_deterministic_series_with_its_truth_in_2d_and_3d() {
         "100",
         "--connectivity",
         "8",
-        "--seed",
+        "--seed-voxel",
         "80,127",
-        "--seed",
+        "--seed-voxel",
         "116,127",
         "--out",
         s(&mask),
@@ -350,9 +350,9 @@ fn register_recovers_the_phantom_rigid_motion() {
         "100",
         "--connectivity",
         "8",
-        "--seed",
+        "--seed-voxel",
         "80,127",
-        "--seed",
+        "--seed-voxel",
         "116,127",
         "--out",
         s(&mask),
@@ -415,7 +415,14 @@ fn register_recovers_the_phantom_rigid_motion() {
     assert!(out.exists());
     // 2D against 3D is bad input.
     let crop = data("mni_ventricles_crop.nii.gz");
-    let (code, _, stderr) = ventrack(&["register", s(&input), s(&crop), "--out", s(&out)]);
+    let (code, _, stderr) = ventrack(&[
+        "register",
+        s(&input),
+        s(&crop),
+        "--out",
+        s(&out),
+        "--force",
+    ]);
     assert_eq!(code, 2, "{stderr}");
     assert!(stderr.contains("mni_ventricles_crop.nii.gz"), "{stderr}");
 }

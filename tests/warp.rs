@@ -234,13 +234,20 @@ fn cli_warps_the_annulus_and_rejects_bad_targets() {
     for f in [
         "series.pvd",
         "deformed.pvd",
-        "steps.csv",
-        "steps.md",
+        "quality.csv",
+        "quality.md",
         "step_0000.vtu",
     ] {
         assert!(out.join(f).exists(), "{f} missing");
     }
-    let csv = std::fs::read_to_string(out.join("steps.csv")).unwrap();
+    let csv = std::fs::read_to_string(out.join("quality.csv")).unwrap();
+    // The column names of `ventrack run`'s step table.
+    assert!(csv.starts_with("step,time_index,"), "{csv}");
+    assert!(csv
+        .lines()
+        .next()
+        .unwrap()
+        .contains("solve_iterations,deformed_inverted,deformed_min"));
     let steps = csv.lines().count() - 1;
     assert!(steps >= 1);
     assert!(out.join(format!("series_{steps:04}.vtu")).exists());

@@ -144,7 +144,7 @@ where
         .collect()
 }
 
-/// One row of the step table (`steps.csv` of `ventrack warp`).
+/// One row of the step table (`quality.csv` of `ventrack warp`).
 fn step_json(r: &StepRecord) -> serde_json::Value {
     let i = &r.info;
     serde_json::json!({

@@ -44,7 +44,7 @@ def test_steps_match_cli(cli, tmp_path, annulus_unperturbed, improve):
         assert np.array_equal(p, ref), f.name
         raw = np.asarray(meshio.read(out / f.name.replace("series", "deformed")).points)[:, :2]
         assert np.array_equal(info["deformed_points"], raw)
-    table = (out / "steps.csv").read_text().splitlines()
+    table = (out / "quality.csv").read_text().splitlines()
     assert len(table) == len(steps) + 1
     header = table[0].split(",")
     for line, (_, info) in zip(table[1:], steps):

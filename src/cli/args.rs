@@ -48,6 +48,55 @@ pub(crate) fn parse_seed(s: &str) -> std::result::Result<[usize; 3], String> {
     Ok([v[0], v[1], v.get(2).copied().unwrap_or(0)])
 }
 
+/// Refuses to replace an existing output file unless `--force`: every subcommand that writes a
+/// file asks the same.
+pub(crate) fn refuse_existing(path: &Path, force: bool) -> Result<()> {
+    if force || !path.exists() {
+        return Ok(());
+    }
+    Err(Error::BadInput(format!(
+        "{}: exists; pass --force to replace it",
+        path.display()
+    )))
+}
+
+/// An output file given as `-o/--out` or, in the older form, as a positional argument, and
+/// whether it may replace an existing file.
+#[derive(Debug, Clone, clap::Args)]
+pub struct OutputFile {
+    /// Output file (format by extension).
+    #[arg(
+        short,
+        long,
+        value_name = "OUTPUT",
+        required_unless_present = "output_positional"
+    )]
+    pub out: Option<std::path::PathBuf>,
+    /// The output as a positional argument (the older form of `-o`).
+    #[arg(hide = true, conflicts_with = "out")]
+    pub output_positional: Option<std::path::PathBuf>,
+    /// Replace an existing output.
+    #[arg(long)]
+    pub force: bool,
+}
+
+impl OutputFile {
+    /// The output path, refused when it exists without `--force`.
+    pub(crate) fn resolve(&self) -> Result<std::path::PathBuf> {
+        let p = self.path()?;
+        refuse_existing(&p, self.force)?;
+        Ok(p)
+    }
+
+    /// The output path as given.
+    pub(crate) fn path(&self) -> Result<std::path::PathBuf> {
+        self.out
+            .clone()
+            .or_else(|| self.output_positional.clone())
+            .ok_or_else(|| Error::BadInput("no output given: pass -o/--out FILE".into()))
+    }
+}
+
 /// Whether two paths name the same file: the same canonical path, or (when either does not
 /// exist yet) the same path as written.
 pub(crate) fn same_file(a: &Path, b: &Path) -> bool {

@@ -1,7 +1,8 @@
 //! `ventrack boundary`: boundary vertices with one-to-one correspondence across times (steps 4-6
 //! of Algorithm 1), from the images or masks of one patient at several times.
 //!
-//! Writes into `--out`: `boundary_TTT.csv` (`id,x,y[,z]`, world coordinates) and
+//! Writes into `--out`: `boundary_TTT.csv` (`id,loop,x,y` in 2D, which `ventrack mesh
+//! --boundary` reads; `id,x,y,z` in 3D; world coordinates) and
 //! `boundary_TTT.vtp` (the polylines or triangles, for ParaView) for every time `TTT`, and
 //! `movement_TTT_UUU.csv` (`id,dx,dy[,dz],distance`) between consecutive times (the paper's
 //! Fig. 5/13/19).
@@ -39,7 +40,7 @@ pub struct Args {
     #[arg(required = true, num_args = 2..)]
     pub inputs: Vec<PathBuf>,
     /// Output folder (created if missing).
-    #[arg(long)]
+    #[arg(short, long)]
     pub out: PathBuf,
     /// Vertices per boundary component (2D; the paper used 225). In 3D the first time's contour
     /// vertices are carried.
@@ -79,6 +80,9 @@ pub struct Args {
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Replace the results of an earlier run in the output folder.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Whether the volume holds only two values 0 and 1, or 0 and 255.
@@ -136,6 +140,7 @@ pub fn run(a: Args) -> Result<()> {
         }
         phis.push(level_set(&a, p, &v)?);
     }
+    super::args::refuse_existing(&a.out.join("boundary_000.vtp"), a.force)?;
     create_out_dir(&a.out)?;
     if phis[0].0.is_2d() {
         run_d::<2>(&a, &phis)
@@ -315,10 +320,27 @@ where
     Ok(())
 }
 
-fn points_csv<const D: usize>(s: &Surface<D>) -> String {
-    let mut out = format!("id,{}\n", ["x", "y", "z"][..D].join(","));
+/// The vertices in index order; in 2D with the loop (component) of each, so that the file is
+/// also a polyline CSV (the tracked loops hold consecutive indices).
+fn points_csv<const D: usize>(s: &Surface<D>) -> String
+where
+    Dim<D>: Dimension<D>,
+{
+    let loops = <Dim<D>>::FACET_SHAPE == FacetShape::Segment;
+    let mut loop_of = vec![0u32; s.points.len()];
+    let (label, _) = s.components();
+    for (f, &c) in s.facets.chunks_exact(D).zip(&label) {
+        for &v in f {
+            loop_of[v as usize] = c;
+        }
+    }
+    let lead = if loops { "id,loop" } else { "id" };
+    let mut out = format!("{lead},{}\n", ["x", "y", "z"][..D].join(","));
     for (i, p) in s.points.iter().enumerate() {
         let _ = write!(out, "{i}");
+        if loops {
+            let _ = write!(out, ",{}", loop_of[i]);
+        }
         for c in p.iter() {
             let _ = write!(out, ",{c}");
         }

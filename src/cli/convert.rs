@@ -15,15 +15,25 @@ pub struct Args {
     /// Input: a mesh (.vtu, or a legacy .vtk / .vtk.gz unstructured grid) or a surface (.vtp,
     /// .obj, or a legacy .vtk / .vtk.gz POLYDATA).
     pub input: PathBuf,
-    /// Output, format by extension: .vtu or .vtk for a mesh; .vtp, .obj or .vtk (POLYDATA) for a
-    /// surface. A mesh written as .vtp or .obj gives its boundary and interface facets.
+    // Output, format by extension: .vtu or .vtk for a mesh; .vtp, .obj or .vtk (POLYDATA) for a
+    // surface. A mesh written as .vtp or .obj gives its boundary and interface facets.
+    #[command(flatten)]
+    pub target: super::args::OutputFile,
+    /// The resolved output (`-o` or the positional one).
+    #[arg(skip)]
     pub output: PathBuf,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
     /// Add the cell arrays `inverse_mean_ratio` and `inverted` to a mesh output.
     #[arg(long)]
     pub quality: bool,
-    /// Compress the arrays of a .vtu output with zlib.
-    #[arg(long)]
+    /// Compress the arrays of a .vtu output with zlib (the default; kept for older scripts).
+    #[arg(long, hide = true, conflicts_with = "uncompressed")]
     pub compress: bool,
+    /// Write the arrays of a .vtu output uncompressed (the default is zlib).
+    #[arg(long)]
+    pub uncompressed: bool,
     /// Flip negatively oriented cells of a mesh with mixed orientation instead of failing.
     #[arg(long)]
     pub fix_orientation: bool,
@@ -46,7 +56,8 @@ fn ext(path: &Path) -> String {
 }
 
 /// Runs `ventrack convert`.
-pub fn run(args: Args) -> Result<()> {
+pub fn run(mut args: Args) -> Result<()> {
+    args.output = args.target.resolve()?;
     let out_ext = ext(&args.output);
     if !["vtu", "vtk", "vtp", "obj"].contains(&out_ext.as_str()) {
         return Err(Error::BadInput(format!(
@@ -113,7 +124,7 @@ where
     };
     fields.time = args.time;
     let opts = VtuOptions {
-        compress: args.compress,
+        compress: !args.uncompressed,
     };
     io::write_mesh(&args.output, mesh, &fields, &opts)
 }

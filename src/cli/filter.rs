@@ -14,7 +14,7 @@ pub struct Args {
     /// Input image or volume (any format `segment` reads).
     pub input: PathBuf,
     /// Output file.
-    #[arg(long)]
+    #[arg(short, long)]
     pub out: PathBuf,
     /// Mean filter of size K x K (x K).
     #[arg(long, value_name = "K", conflicts_with = "median")]
@@ -22,16 +22,27 @@ pub struct Args {
     /// Median filter of size K x K (x K).
     #[arg(long, value_name = "K")]
     pub median: Option<usize>,
+    /// Replace an existing output.
+    #[arg(long)]
+    pub force: bool,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 /// Runs `ventrack filter`.
 pub fn run(a: Args) -> Result<()> {
     super::args::check_not_input(&a.out, &[&a.input])?;
+    super::args::refuse_existing(&a.out, a.force)?;
     let vol = io::read_volume(&a.input, &ReadOptions::default())?;
     let out = match (a.mean, a.median) {
         (Some(k), None) => image::mean_filter(&vol, k)?,
         (None, Some(k)) => image::median_filter(&vol, k)?,
         _ => return Err(Error::BadInput("give --mean K or --median K".into())),
     };
-    io::write_volume(&a.out, &out, "image")
+    io::write_volume(&a.out, &out, "image")?;
+    if !a.quiet {
+        println!("-> {}", a.out.display());
+    }
+    Ok(())
 }

@@ -16,9 +16,14 @@ use std::time::Instant;
 /// Arguments of `ventrack improve`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Input mesh (.vtk, .vtk.gz); vertices flagged `fixed` (or on the boundary) stay put.
+    /// Input mesh (.vtu, .vtk, .vtk.gz); vertices flagged `fixed` (or on the boundary) stay
+    /// put.
     pub input: PathBuf,
-    /// Output mesh (.vtu or .vtk); never the input.
+    // Output mesh (.vtu or .vtk); never the input.
+    #[command(flatten)]
+    pub target: super::args::OutputFile,
+    /// The resolved output (`-o` or the positional one).
+    #[arg(skip)]
     pub output: PathBuf,
     /// newton (feasible Newton), ps (worst-cell pattern search), untangle, all (untangle if
     /// needed, Newton, then pattern search) or none (write the mesh unchanged).
@@ -38,7 +43,8 @@ fn parse_method(s: &str) -> std::result::Result<Method, String> {
 }
 
 /// Runs `ventrack improve`.
-pub fn run(args: Args) -> Result<()> {
+pub fn run(mut args: Args) -> Result<()> {
+    args.output = args.target.path()?;
     if !(args.tol.is_finite() && args.tol > 0.0) {
         return Err(Error::BadInput(format!(
             "--tol must be a positive number, got {}",
@@ -51,6 +57,7 @@ pub fn run(args: Args) -> Result<()> {
             "the output would overwrite the input; choose another name",
         ));
     }
+    super::args::refuse_existing(&args.output, args.target.force)?;
     let ext = output_kind(&args.output)?;
     let mut improver = Improver::new(args.method);
     improver.newton.tol = args.tol;

@@ -106,7 +106,7 @@ pub struct Args {
     #[arg(long)]
     pub max_vertices: Option<usize>,
     /// Output mesh (.vtu, or legacy .vtk).
-    #[arg(long)]
+    #[arg(short, long)]
     pub out: PathBuf,
     /// Also write the report (counts, quality, time; in 2D the small-angle cells) as JSON.
     #[arg(long)]
@@ -114,6 +114,9 @@ pub struct Args {
     /// No summary on standard output.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Replace an existing output.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// A boundary file as read: what it holds decides between 2D and 3D meshing.
@@ -247,6 +250,7 @@ pub fn run(args: Args) -> Result<()> {
         check_not_input(r, &inputs)?;
     }
     check_not_input(&args.out, &inputs)?;
+    super::args::refuse_existing(&args.out, args.force)?;
     let name = lower_name(&args.out);
     if !(name.ends_with(".vtu") || name.ends_with(".vtk")) {
         return Err(Error::BadInput(format!(

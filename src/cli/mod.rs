@@ -22,6 +22,9 @@ mod warp;
 #[derive(Debug, Parser)]
 #[command(name = "ventrack", version, about, long_about = None)]
 pub struct Cli {
+    /// Worker threads for every parallel stage (default: one per core).
+    #[arg(long, global = true, value_name = "N")]
+    pub threads: Option<usize>,
     /// The task to run.
     #[command(subcommand)]
     pub command: Command,
@@ -60,6 +63,16 @@ pub enum Command {
     Convert(convert::Args),
     /// Write a ParaView .pvd collection of step files with their time values.
     Series(series::Args),
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell) to stdout.
+    Completions(CompletionsArgs),
+}
+
+/// Arguments of `ventrack completions`.
+#[derive(Debug, clap::Args)]
+pub struct CompletionsArgs {
+    /// The shell.
+    #[arg(value_enum)]
+    pub shell: clap_complete::Shell,
 }
 
 /// Parses the command line, runs the subcommand and returns the process exit code.
@@ -69,8 +82,13 @@ pub fn main() -> i32 {
     // the main thread, each one is handed to the pool and the caller sleeps until it is done;
     // made from a pool thread, a call too small to split runs in place. So the command runs on
     // a pool thread, with the main thread's stack size.
+    if cli.threads == Some(0) {
+        eprintln!("error: --threads: give at least 1");
+        return 2;
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .stack_size(MAIN_STACK_BYTES)
+        .num_threads(cli.threads.unwrap_or(0))
         .build_global();
     if let Err(e) = pool {
         eprintln!("warning: {e}; running with rayon's default pool");
@@ -82,6 +100,20 @@ pub fn main() -> i32 {
             eprintln!("error: {e}");
             e.exit_code()
         }
+    }
+}
+
+/// Prints the completion script of `shell`; a closed pipe (`| head`) ends it quietly.
+fn completions(shell: clap_complete::Shell) -> crate::error::Result<()> {
+    use clap::CommandFactory;
+    use std::io::Write;
+    let mut script = Vec::new();
+    clap_complete::generate(shell, &mut Cli::command(), "ventrack", &mut script);
+    match std::io::stdout().lock().write_all(&script) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            Err(crate::Error::io("<stdout>", e))
+        }
+        _ => Ok(()),
     }
 }
 
@@ -103,5 +135,6 @@ fn dispatch(command: Command) -> crate::error::Result<()> {
         Command::Quality(a) => quality::run(a),
         Command::Convert(a) => convert::run(a),
         Command::Series(a) => series::run(a),
+        Command::Completions(a) => completions(a.shell),
     }
 }

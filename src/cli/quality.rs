@@ -26,6 +26,12 @@ pub struct Args {
     /// Flip negatively oriented cells of a mesh with mixed orientation instead of failing.
     #[arg(long)]
     pub fix_orientation: bool,
+    /// Replace existing outputs (`--write`, `--histogram`).
+    #[arg(long)]
+    pub force: bool,
+    /// Print nothing but errors (with `--write` or `--histogram`: only write).
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 /// Runs `ventrack quality`.
@@ -37,6 +43,7 @@ pub fn run(args: Args) -> Result<()> {
                 out.display()
             )));
         }
+        super::args::refuse_existing(out, args.force)?;
     }
     let opts = ReadOptions {
         fix_orientation: args.fix_orientation,
@@ -58,6 +65,9 @@ where
     if let Some(png) = &args.histogram {
         let name = args.mesh.file_name().unwrap_or_default().to_string_lossy();
         crate::report::quality_histogram(png, &s.histogram, &name)?;
+    }
+    if args.quiet && (args.write.is_some() || args.histogram.is_some()) {
+        return Ok(());
     }
     if args.json {
         let v = serde_json::json!({

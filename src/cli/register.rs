@@ -19,7 +19,7 @@ pub struct Args {
     /// The moving image (a later scan), 2D or 3D as the fixed one.
     pub moving: PathBuf,
     /// The moving image resampled on the fixed grid (.png for 2D, .nii.gz, .nii, .vti).
-    #[arg(long)]
+    #[arg(short, long)]
     pub out: PathBuf,
     /// Also write the transform here as JSON.
     #[arg(long)]
@@ -36,11 +36,15 @@ pub struct Args {
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Replace an existing output.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Runs `ventrack register`.
 pub fn run(a: Args) -> Result<()> {
     check_not_input(&a.out, &[&a.fixed, &a.moving])?;
+    super::args::refuse_existing(&a.out, a.force)?;
     if let Some(t) = &a.transform {
         check_not_input(t, &[&a.fixed, &a.moving])?;
     }

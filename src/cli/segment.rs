@@ -18,7 +18,7 @@ pub struct Args {
     /// (.nii, .nii.gz) or a DICOM series folder.
     pub input: PathBuf,
     /// Output mask (.png for 2D, .nii.gz, .nii or .vti).
-    #[arg(long)]
+    #[arg(short, long)]
     pub out: PathBuf,
     /// Voxel size sx,sy[,sz] in mm for formats that carry none (PNG, TIFF); default 1.
     #[arg(long, value_parser = parse_spacing)]
@@ -41,8 +41,9 @@ pub struct Args {
     pub otsu: bool,
     /// Seed voxel i,j or i,j,k (column, row, slice as stored in the file): keep the components
     /// holding the seeds. Repeat for several. Without seeds, the largest components that do not
-    /// touch the image border are kept.
-    #[arg(long, value_parser = parse_seed)]
+    /// touch the image border are kept. (`--seed` is `phantom`'s random seed: one name per
+    /// meaning.)
+    #[arg(long = "seed-voxel", value_name = "I,J[,K]", value_parser = parse_seed)]
     pub seed: Vec<[usize; 3]>,
     /// Without seeds: how many of the largest components off the border to keep.
     #[arg(long, default_value_t = 1)]
@@ -63,6 +64,9 @@ pub struct Args {
     /// (the region of mean c1, scikit-image's `True`), without component selection.
     #[command(flatten)]
     pub cv: ChanVeseArgs,
+    /// Replace an existing output.
+    #[arg(long)]
+    pub force: bool,
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
@@ -71,8 +75,10 @@ pub struct Args {
 /// Runs `ventrack segment`.
 pub fn run(a: Args) -> Result<()> {
     check_not_input(&a.out, &[&a.input])?;
+    super::args::refuse_existing(&a.out, a.force)?;
     if let Some(b) = &a.brain_out {
         check_not_input(b, &[&a.input])?;
+        super::args::refuse_existing(b, a.force)?;
     }
     let opts = ReadOptions { spacing: a.spacing };
     let vol = io::read_volume(&a.input, &opts)?;

@@ -1,4 +1,4 @@
-//! `ventrack series OUT.pvd STEP.vtu... --times T...`: a ParaView collection of existing step
+//! `ventrack series -o OUT.pvd STEP.vtu... --times T...`: a ParaView collection of existing step
 //! files with their time values.
 
 use crate::io;
@@ -9,17 +9,43 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// The collection to write (.pvd).
+    #[arg(short, long, value_name = "OUTPUT")]
+    pub out: Option<PathBuf>,
+    /// The step files (.vtu), in time order (without `-o`, the older form: the collection
+    /// first, then the steps).
+    #[arg(required = true, value_name = "STEPS")]
+    pub paths: Vec<PathBuf>,
+    /// The resolved collection.
+    #[arg(skip)]
     pub output: PathBuf,
-    /// The step files (.vtu), in time order.
-    #[arg(required = true)]
+    /// The resolved step files.
+    #[arg(skip)]
     pub steps: Vec<PathBuf>,
+    /// Replace an existing collection.
+    #[arg(long)]
+    pub force: bool,
+    /// Print nothing but errors (the command prints nothing else).
+    #[arg(long, short)]
+    pub quiet: bool,
     /// One time value per step, comma separated (default 0, 1, 2, ...).
     #[arg(long, value_delimiter = ',')]
     pub times: Vec<f64>,
 }
 
 /// Runs `ventrack series`.
-pub fn run(args: Args) -> Result<()> {
+pub fn run(mut args: Args) -> Result<()> {
+    (args.output, args.steps) = match args.out.take() {
+        Some(o) => (o, std::mem::take(&mut args.paths)),
+        None => {
+            let mut p = std::mem::take(&mut args.paths);
+            let first = p.remove(0);
+            (first, p)
+        }
+    };
+    if args.steps.is_empty() {
+        return Err(Error::BadInput("give at least one step file".into()));
+    }
+    super::args::refuse_existing(&args.output, args.force)?;
     if !args
         .output
         .to_string_lossy()

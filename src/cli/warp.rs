@@ -46,7 +46,7 @@ pub struct Args {
     #[arg(long, default_value_t = WarpOptions::default().max_steps)]
     pub max_steps: usize,
     /// Output folder.
-    #[arg(long)]
+    #[arg(short, long)]
     pub out: PathBuf,
     /// Replace the results of an earlier run in the output folder.
     #[arg(long)]
@@ -279,18 +279,19 @@ where
         self.write_index()
     }
 
-    /// Rewrites `series.pvd`, `deformed.pvd` and the step table (`steps.csv`, `steps.md`).
+    /// Rewrites `series.pvd`, `deformed.pvd` and the step table (`quality.csv`, `quality.md`,
+    /// named as `ventrack run`'s).
     fn write_index(&self) -> Result<()> {
         let out = self.out;
         io::write_pvd(&out.join("series.pvd"), &self.series)?;
         io::write_pvd(&out.join("deformed.pvd"), &self.deformed)?;
-        write_text(&out.join("steps.csv"), &step_table_csv(&self.table))?;
-        write_text(&out.join("steps.md"), &step_table_markdown(&self.table))
+        write_text(&out.join("quality.csv"), &step_table_csv(&self.table))?;
+        write_text(&out.join("quality.md"), &step_table_markdown(&self.table))
     }
 }
 
-/// The target positions of the prescribed vertices (partition order) from a CSV table or a
-/// mesh with the same topology.
+/// The target positions of the prescribed vertices (partition order) from a CSV table, a
+/// surface holding them in order (a run's `boundary_T.vtp`) or a mesh with the same topology.
 fn read_target<const D: usize>(
     path: &Path,
     mesh: &Mesh<D>,
@@ -300,31 +301,27 @@ fn read_target<const D: usize>(
 where
     Dim<D>: Dimension<D>,
 {
-    let is_csv = path
+    let ext = path
         .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
-    if !is_csv {
-        let opts = ReadOptions {
-            fix_orientation: args.fix_orientation,
-        };
-        let other = io::read_mesh_d::<D>(path, &opts)?;
-        if other.n_points() != mesh.n_points() || other.cells != mesh.cells {
-            return Err(Error::bad_file(
-                path,
-                format!(
-                    "not the same topology as {} ({} points, {} cells here; {} points, {} \
-                     cells there, or different connectivity)",
-                    args.mesh.display(),
-                    other.n_points(),
-                    other.n_cells(),
-                    mesh.n_points(),
-                    mesh.n_cells()
-                ),
-            ));
-        }
-        return Ok(prescribed_positions(&other, part));
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    if ext == "vtp" || ext == "obj" {
+        return surface_target(path, part);
     }
-    let table = io::read_point_table(path)?;
+    if ext != "csv" {
+        return mesh_target(path, mesh, part, args);
+    }
+    let mut table = io::read_point_table(path)?;
+    // A 2D table may carry a z column of zeros (as 3D tools write it): dropped.
+    let wide = table.dim;
+    if wide == D + 1 && table.coords.chunks(wide).all(|c| c[D] == 0.0) {
+        table.coords = table
+            .coords
+            .chunks(wide)
+            .flat_map(|c| c[..D].to_vec())
+            .collect();
+        table.dim = D;
+    }
     if table.dim != D {
         return Err(Error::bad_file(
             path,
@@ -383,4 +380,85 @@ where
     }
     // Every slot is filled (checked just above).
     Ok(out.into_iter().flatten().collect())
+}
+
+/// Targets from a surface file: one point per prescribed vertex, in the order of the mesh's
+/// prescribed vertices (as a run's `boundary_T.vtp` holds them).
+fn surface_target<const D: usize>(path: &Path, part: &Partition) -> Result<Vec<Point<D>>>
+where
+    Dim<D>: Dimension<D>,
+{
+    let points: Option<Vec<Point<D>>> = match io::read_surface(path)? {
+        io::AnySurface::D2(s) => same_dimension(&s.points),
+        io::AnySurface::D3(s) => same_dimension(&s.points),
+    };
+    let points = points.ok_or_else(|| {
+        Error::bad_file(
+            path,
+            format!("a surface of another dimension than the {D}D mesh"),
+        )
+    })?;
+    if points.len() != part.prescribed.len() {
+        return Err(Error::bad_file(
+            path,
+            format!(
+                "{} points, but the mesh has {} prescribed vertices: a surface target holds \
+                 one point per prescribed vertex, in order",
+                points.len(),
+                part.prescribed.len()
+            ),
+        ));
+    }
+    Ok(points)
+}
+
+/// Targets from a mesh with the same points and cells: only its prescribed points are used,
+/// so inverted interior cells are accepted (read with their orientation fixed, compared as
+/// vertex sets).
+fn mesh_target<const D: usize>(
+    path: &Path,
+    mesh: &Mesh<D>,
+    part: &Partition,
+    args: &Args,
+) -> Result<Vec<Point<D>>>
+where
+    Dim<D>: Dimension<D>,
+{
+    let opts = ReadOptions {
+        fix_orientation: true,
+    };
+    let other = io::read_mesh_d::<D>(path, &opts)?;
+    let sorted = |c: &[u32]| {
+        let mut v = c.to_vec();
+        v.sort_unstable();
+        v
+    };
+    let same = other.n_points() == mesh.n_points()
+        && other.n_cells() == mesh.n_cells()
+        && (0..mesh.n_cells()).all(|c| sorted(other.cell(c)) == sorted(mesh.cell(c)));
+    if !same {
+        return Err(Error::bad_file(
+            path,
+            format!(
+                "not the same topology as {} ({} points, {} cells here; {} points, {} cells \
+                 there, or different connectivity)",
+                args.mesh.display(),
+                other.n_points(),
+                other.n_cells(),
+                mesh.n_points(),
+                mesh.n_cells()
+            ),
+        ));
+    }
+    Ok(prescribed_positions(&other, part))
+}
+
+/// The points as `D`-dimensional ones, if they are.
+fn same_dimension<const E: usize, const D: usize>(points: &[Point<E>]) -> Option<Vec<Point<D>>> {
+    (E == D).then(|| {
+        points
+            .iter()
+            .map(|p| Point::<D>::from_fn(|k, _| p[k]))
+            .collect()
+    })
 }

@@ -1,5 +1,7 @@
-//! The step table of a warp (`steps.csv`, `steps.md`): one row per accepted FEMWARP step with
-//! the step's figures and the mesh quality before and after the per-step hook.
+//! The step table of a warp (`quality.csv`, `quality.md`): one row per accepted FEMWARP step
+//! with the step's figures and the mesh quality before and after the per-step hook, under the
+//! column names of `ventrack run`'s `quality.csv` where they mean the same (`time_index`,
+//! `solve_iterations`, `deformed_*` straight out of FEMWARP, `improved_*` after the hook).
 
 use crate::quality::StepRecord;
 use crate::warp::StepInfo;
@@ -8,9 +10,9 @@ use crate::warp::StepInfo;
 /// hook.
 pub fn step_table_csv(records: &[StepRecord]) -> String {
     let mut s = String::from(
-        "step,target,from,to,fraction,halvings,inverted_full_step,cg_iterations,\
-         inverted_before,min_before,avg_before,rms_before,max_before,std_before,\
-         inverted_after,min_after,avg_after,rms_after,max_after,std_after\n",
+        "step,time_index,from,to,fraction,halvings,inverted_full_step,solve_iterations,\
+         deformed_inverted,deformed_min,deformed_avg,deformed_rms,deformed_max,deformed_std,\
+         improved_inverted,improved_min,improved_avg,improved_rms,improved_max,improved_std\n",
     );
     for r in records {
         let StepInfo {
