@@ -54,6 +54,8 @@ pub struct OutputFolder {
     boundaries: Vec<(f64, String)>,
     provenance: Option<Provenance>,
     sizes: Vec<ScanSize>,
+    /// Every scan's image (after registration), for the boundary overlays.
+    images: Vec<Volume>,
     volumes: Vec<VolumeRow>,
     /// The first time's boundary (a `Surface<D>`), for the displacement since the first.
     first: Option<Box<dyn Any>>,
@@ -83,6 +85,7 @@ impl OutputFolder {
             boundaries: Vec::new(),
             provenance: opts.provenance.clone(),
             sizes: Vec::new(),
+            images: Vec::new(),
             volumes: Vec::new(),
             first: None,
         })
@@ -154,6 +157,13 @@ impl OutputFolder {
         let total: f64 = ventricles.iter().sum();
         let size = self.sizes.get(t).copied();
         let (evans, fohr) = <Dim<D> as Figures<D>>::horn_ratios(b);
+        if let Some(image) = self.images.get(t) {
+            let path = self
+                .out
+                .join(format!("figures/boundary_on_scan_{t:03}.png"));
+            let title = format!("tracked boundary on scan {t} (t = {time})");
+            <Dim<D> as Figures<D>>::overlay(&path, &title, image, b)?;
+        }
         self.volumes.push(VolumeRow {
             index: t,
             time,
@@ -198,6 +208,7 @@ where
                 segmented: mask_measure(&d.ventricles),
                 truth: scan.truth.as_ref().map(mask_measure),
             });
+            self.images.push(d.image.clone());
         }
         if let Some(p) = &mut self.provenance {
             for scan in scans {
@@ -397,22 +408,23 @@ where
         .at_time(time)
 }
 
-/// The quality histograms of the initial mesh and of every later time (FEMWARP's last step
-/// and improved).
+/// The quality histograms: the initial mesh, then at every later time FEMWARP's last step
+/// and the improved mesh on one axis.
 fn histograms(path: &Path, rec: &Record) -> Result<()> {
-    let initial = rec
-        .initial
-        .as_ref()
-        .map(|q| ("initial mesh".to_string(), q.histogram));
-    let panels: Vec<(String, [usize; 11])> = initial
+    type Panel = (String, Vec<(String, [usize; 11])>);
+    let initial = rec.initial.as_ref().map(|q| {
+        let p: Panel = ("initial mesh".into(), vec![("initial".into(), q.histogram)]);
+        p
+    });
+    let panels: Vec<Panel> = initial
         .into_iter()
-        .chain(rec.times.iter().skip(1).flat_map(|r| {
+        .chain(rec.times.iter().skip(1).map(|r| {
             let mut v = Vec::new();
             if let Some(dq) = &r.deformed {
-                v.push((format!("t = {}: FEMWARP (last step)", r.time), dq.histogram));
+                v.push(("FEMWARP, last step".to_string(), dq.histogram));
             }
-            v.push((format!("t = {}: improved", r.time), r.quality.histogram));
-            v
+            v.push(("improved".to_string(), r.quality.histogram));
+            (format!("t = {}", r.time), v)
         }))
         .collect();
     crate::report::quality_histograms(path, &panels)
@@ -431,6 +443,8 @@ pub trait Figures<const D: usize> {
         to: &Surface<D>,
         signed: &[f64],
     ) -> Result<()>;
+    /// The tracked boundary over the scan (2D; a 3D one is looked at in ParaView).
+    fn overlay(path: &Path, title: &str, scan: &Volume, boundary: &Surface<D>) -> Result<()>;
     /// Evans' index and the frontal-occipital horn ratio of an axial slice (2D only).
     fn horn_ratios(_boundary: &Surface<D>) -> (Option<f64>, Option<f64>) {
         (None, None)
@@ -453,6 +467,10 @@ impl Figures<2> for Dim<2> {
         crate::report::boundary_movement(path, title, &from.points, &to.points, signed)
     }
 
+    fn overlay(path: &Path, title: &str, scan: &Volume, boundary: &Surface<2>) -> Result<()> {
+        crate::report::boundary_over_scan(path, title, scan, boundary)
+    }
+
     fn horn_ratios(boundary: &Surface<2>) -> (Option<f64>, Option<f64>) {
         match super::measures::horn_ratios(boundary) {
             Some((e, f)) => (Some(e), Some(f)),
@@ -463,6 +481,10 @@ impl Figures<2> for Dim<2> {
 
 impl Figures<3> for Dim<3> {
     fn mesh(_: &Path, _: &str, _: &Mesh<3>) -> Result<()> {
+        Ok(())
+    }
+
+    fn overlay(_: &Path, _: &str, _: &Volume, _: &Surface<3>) -> Result<()> {
         Ok(())
     }
 

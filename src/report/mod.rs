@@ -56,26 +56,38 @@ pub fn bin_label(i: usize) -> String {
     }
 }
 
-/// Quality histograms, one panel per mesh: `panels` holds a title and the 11 bin counts of
-/// [`crate::quality::QualityStats::histogram`] for each.
-pub fn quality_histograms(path: &Path, panels: &[(String, [usize; 11])]) -> Result<()> {
+/// Quality histograms, one panel per time: `panels` holds a title and one or two
+/// `(label, the 11 bin counts of [`crate::quality::QualityStats::histogram`])` (FEMWARP's last
+/// step and after the improvement), drawn side by side on a log count axis so that the few
+/// worst cells stay visible.
+pub fn quality_histograms(
+    path: &Path,
+    panels: &[(String, Vec<(String, [usize; 11])>)],
+) -> Result<()> {
     if panels.is_empty() {
         return Err(Error::BadInput("no histogram to draw".into()));
     }
-    let cols = panels.len().min(3);
+    let cols = panels.len().min(2);
     let rows = panels.len().div_ceil(cols);
-    let size = (420 * cols as u32, 300 * rows as u32);
+    let size = (560 * cols as u32, 340 * rows as u32);
+    let colours = [RGBColor(230, 120, 40), RGBColor(60, 110, 180)];
     render(path, size, |root| {
         root.fill(&WHITE)?;
         let areas = root.split_evenly((rows, cols));
-        for ((title, counts), area) in panels.iter().zip(areas) {
-            let ymax = counts.iter().copied().max().unwrap_or(1).max(1) as f64 * 1.1;
+        for ((title, sets), area) in panels.iter().zip(areas) {
+            let top = sets
+                .iter()
+                .flat_map(|(_, c)| c.iter().copied())
+                .max()
+                .unwrap_or(1)
+                .max(1) as f64
+                * 3.0;
             let mut chart = ChartBuilder::on(&area)
                 .caption(title, (FONT, 16))
                 .margin(8)
                 .x_label_area_size(40)
-                .y_label_area_size(48)
-                .build_cartesian_2d(0f64..11f64, 0f64..ymax)?;
+                .y_label_area_size(55)
+                .build_cartesian_2d(0f64..11f64, (0.5f64..top).log_scale())?;
             chart
                 .configure_mesh()
                 .disable_x_mesh()
@@ -88,19 +100,37 @@ pub fn quality_histograms(path: &Path, panels: &[(String, [usize; 11])]) -> Resu
                         _ => "inf".into(),
                     }
                 })
-                .x_label_style((FONT, 9))
+                .x_label_style((FONT, 10))
                 .y_label_formatter(&|y| format!("{y:.0}"))
-                .light_line_style(TRANSPARENT)
-                .y_desc("cells")
-                .x_desc("inverse mean ratio")
+                .y_desc("cells (log scale)")
+                .x_desc("inverse mean ratio (1 = ideal; last bar: >= 3)")
                 .label_style((FONT, 11))
                 .draw()?;
-            chart.draw_series(counts.iter().enumerate().map(|(i, &c)| {
-                Rectangle::new(
-                    [(i as f64 + 0.1, 0.0), (i as f64 + 0.9, c as f64)],
-                    RGBColor(60, 110, 180).filled(),
-                )
-            }))?;
+            let width = 0.8 / sets.len().max(1) as f64;
+            for (k, (label, counts)) in sets.iter().enumerate() {
+                let colour = colours[k % colours.len()];
+                let x0 = 0.1 + k as f64 * width;
+                chart
+                    .draw_series(counts.iter().enumerate().filter(|(_, &c)| c > 0).map(
+                        |(i, &c)| {
+                            Rectangle::new(
+                                [(i as f64 + x0, 0.5), (i as f64 + x0 + width, c as f64)],
+                                colour.filled(),
+                            )
+                        },
+                    ))?
+                    .label(label.as_str())
+                    .legend(move |(x, y)| {
+                        Rectangle::new([(x, y - 5), (x + 12, y + 5)], colour.filled())
+                    });
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font((FONT, 11))
+                .draw()?;
         }
         root.present()?;
         Ok(())
@@ -186,38 +216,7 @@ pub fn boundary_movement(
     render(path, (1200, 560), |root| {
         root.fill(&WHITE)?;
         let (left, right) = root.split_horizontally(560);
-        let mut a = ChartBuilder::on(&left)
-            .caption(format!("{title}: vertex paths"), (FONT, 17))
-            .margin(10)
-            .x_label_area_size(40)
-            .y_label_area_size(55)
-            .build_cartesian_2d(lo.x - pad..hi.x + pad, lo.y - pad..hi.y + pad)?;
-        a.configure_mesh()
-            .x_desc("x (mm)")
-            .y_desc("y (mm)")
-            .label_style((FONT, 12))
-            .draw()?;
-        a.draw_series(
-            from.iter()
-                .zip(to)
-                .map(|(p, q)| PathElement::new(vec![(p.x, p.y), (q.x, q.y)], BLACK)),
-        )?
-        .label("path of a vertex")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK));
-        a.draw_series(
-            from.iter()
-                .map(|p| Circle::new((p.x, p.y), 2, BLUE.filled())),
-        )?
-        .label("earlier time")
-        .legend(|(x, y)| Circle::new((x + 9, y), 3, BLUE.filled()));
-        a.draw_series(to.iter().map(|p| Circle::new((p.x, p.y), 2, RED.filled())))?
-            .label("later time")
-            .legend(|(x, y)| Circle::new((x + 9, y), 3, RED.filled()));
-        a.configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font((FONT, 12))
-            .draw()?;
+        paths_panel(&left, title, from, to, (lo, hi, pad))?;
         let top = dist
             .iter()
             .chain(signed)
@@ -265,8 +264,58 @@ pub fn boundary_movement(
     })
 }
 
-/// The mesh coloured by the inverse mean ratio of each cell (white at q = 1 to red at q >= 3),
-/// prescribed vertices in black: the paper's Fig. 3/9/17.
+/// The left panel of [`boundary_movement`]: each vertex at both times joined by its path.
+fn paths_panel(
+    area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    title: &str,
+    from: &[Point<2>],
+    to: &[Point<2>],
+    (lo, hi, pad): (Point<2>, Point<2>, f64),
+) -> DrawResult {
+    let mut a = ChartBuilder::on(area)
+        .caption(format!("{title}: vertex paths"), (FONT, 17))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(55)
+        .build_cartesian_2d(lo.x - pad..hi.x + pad, lo.y - pad..hi.y + pad)?;
+    a.configure_mesh()
+        .x_desc("x (mm)")
+        .y_desc("y (mm)")
+        .label_style((FONT, 12))
+        .draw()?;
+    a.draw_series(
+        from.iter()
+            .zip(to)
+            .map(|(p, q)| PathElement::new(vec![(p.x, p.y), (q.x, q.y)], BLACK)),
+    )?
+    .label("path of a vertex")
+    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK));
+    a.draw_series(
+        from.iter()
+            .map(|p| Circle::new((p.x, p.y), 2, BLUE.filled())),
+    )?
+    .label("earlier time")
+    .legend(|(x, y)| Circle::new((x + 9, y), 3, BLUE.filled()));
+    a.draw_series(to.iter().map(|p| Circle::new((p.x, p.y), 2, RED.filled())))?
+        .label("later time")
+        .legend(|(x, y)| Circle::new((x + 9, y), 3, RED.filled()));
+    a.configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font((FONT, 12))
+        .draw()?;
+    Ok(())
+}
+
+/// The colour of an inverse mean ratio: white at q = 1 to red at q >= 3.
+fn imr_colour(q: f64) -> RGBColor {
+    let t = ((q - 1.0) / 2.0).clamp(0.0, 1.0);
+    let g = (255.0 * (1.0 - t)) as u8;
+    RGBColor(255, g, g)
+}
+
+/// The mesh coloured by the inverse mean ratio of each cell (white at q = 1 to red at q >= 3,
+/// with its colour bar), on world axes in mm: the paper's Fig. 3/9/17.
 pub fn mesh_figure(path: &Path, title: &str, mesh: &Mesh<2>, q: &[f64]) -> Result<()> {
     let (mut lo, mut hi) = (mesh.points[0], mesh.points[0]);
     for p in &mesh.points {
@@ -274,14 +323,24 @@ pub fn mesh_figure(path: &Path, title: &str, mesh: &Mesh<2>, q: &[f64]) -> Resul
         hi = hi.sup(p);
     }
     let ext = hi - lo;
-    let w = 900u32;
-    let h = ((w as f64) * ext.y / ext.x.max(1e-12)).clamp(200.0, 1400.0) as u32 + 40;
+    let w = 1000u32;
+    let h = ((860.0 * ext.y / ext.x.max(1e-12)) as u32).clamp(200, 1400) + 110;
     render(path, (w, h), |root| {
         root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, (FONT, 16))
+        let (plot, bar) = root.split_horizontally(w - 140);
+        let mut chart = ChartBuilder::on(&plot)
+            .caption(title, (FONT, 18))
             .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(55)
             .build_cartesian_2d(lo.x..hi.x, lo.y..hi.y)?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("x (mm)")
+            .y_desc("y (mm)")
+            .label_style((FONT, 12))
+            .draw()?;
         let tri = |c: usize| -> Vec<(f64, f64)> {
             mesh.cell(c)
                 .iter()
@@ -289,15 +348,136 @@ pub fn mesh_figure(path: &Path, title: &str, mesh: &Mesh<2>, q: &[f64]) -> Resul
                 .collect()
         };
         chart.draw_series((0..mesh.n_cells()).map(|c| {
-            let t = ((q.get(c).copied().unwrap_or(1.0) - 1.0) / 2.0).clamp(0.0, 1.0);
-            let g = (255.0 * (1.0 - t)) as u8;
-            Polygon::new(tri(c), RGBColor(255, g, g).filled())
+            Polygon::new(
+                tri(c),
+                imr_colour(q.get(c).copied().unwrap_or(1.0)).filled(),
+            )
         }))?;
         chart.draw_series((0..mesh.n_cells()).map(|c| {
             let mut p = tri(c);
             p.push(p[0]);
             PathElement::new(p, RGBColor(90, 90, 90).stroke_width(1))
         }))?;
+        colour_bar(&bar)?;
+        root.present()?;
+        Ok(())
+    })
+}
+
+/// The inverse mean ratio colour bar, 1 to >= 3.
+fn colour_bar(area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> DrawResult {
+    let mut c = ChartBuilder::on(area)
+        .margin_top(60)
+        .margin_bottom(60)
+        .margin_right(20)
+        .y_label_area_size(45)
+        .caption("IMR", (FONT, 14))
+        .build_cartesian_2d(0f64..1f64, 1f64..3f64)?;
+    c.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_labels(5)
+        .y_label_formatter(&|v| {
+            if *v >= 2.99 {
+                ">= 3".into()
+            } else {
+                format!("{v:.1}")
+            }
+        })
+        .y_desc("inverse mean ratio")
+        .label_style((FONT, 12))
+        .draw()?;
+    c.draw_series((0..100).map(|k| {
+        let (a, b) = (1.0 + 0.02 * k as f64, 1.0 + 0.02 * (k + 1) as f64);
+        Rectangle::new([(0.0, a), (1.0, b)], imr_colour(0.5 * (a + b)).filled())
+    }))?;
+    Ok(())
+}
+
+/// A 2D scan in grey with the tracked boundary over it (ventricle walls and the outline), on
+/// world axes in mm.
+pub fn boundary_over_scan(
+    path: &Path,
+    title: &str,
+    scan: &crate::image::Volume,
+    boundary: &crate::geometry::Surface<2>,
+) -> Result<()> {
+    let (nx, ny) = (scan.dims[0], scan.dims[1]);
+    let corners = [
+        [0.0, 0.0],
+        [nx as f64 - 1.0, 0.0],
+        [0.0, ny as f64 - 1.0],
+        [nx as f64 - 1.0, ny as f64 - 1.0],
+    ];
+    let w: Vec<_> = corners
+        .iter()
+        .map(|c| scan.world([c[0], c[1], 0.0]))
+        .collect();
+    let (x0, x1) = (
+        w.iter().map(|p| p.x).fold(f64::INFINITY, f64::min),
+        w.iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max),
+    );
+    let (y0, y1) = (
+        w.iter().map(|p| p.y).fold(f64::INFINITY, f64::min),
+        w.iter().map(|p| p.y).fold(f64::NEG_INFINITY, f64::max),
+    );
+    let (lo, hi) = scan
+        .data
+        .iter()
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    let span = f64::from((hi - lo).max(1e-6));
+    let (sx, sy) = (scan.spacing[0], scan.spacing[1]);
+    let height = ((800.0 * (y1 - y0) / (x1 - x0).max(1e-9)) as u32).clamp(200, 1400) + 100;
+    render(path, (900, height), |root| {
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, (FONT, 18))
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(55)
+            .build_cartesian_2d(x0 - sx..x1 + sx, y0 - sy..y1 + sy)?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("x (mm)")
+            .y_desc("y (mm)")
+            .label_style((FONT, 12))
+            .draw()?;
+        chart.draw_series(
+            (0..ny)
+                .flat_map(|j| (0..nx).map(move |i| (i, j)))
+                .map(|(i, j)| {
+                    let c = scan.world([i as f64, j as f64, 0.0]);
+                    let g = (255.0 * f64::from(scan.data[scan.index(i, j, 0)] - lo) / span) as u8;
+                    Rectangle::new(
+                        [
+                            (c.x - 0.5 * sx, c.y - 0.5 * sy),
+                            (c.x + 0.5 * sx, c.y + 0.5 * sy),
+                        ],
+                        RGBColor(g, g, g).filled(),
+                    )
+                }),
+        )?;
+        let red = RGBColor(230, 30, 30);
+        chart
+            .draw_series(boundary.facets.chunks_exact(2).map(|f| {
+                let (a, b) = (
+                    boundary.points[f[0] as usize],
+                    boundary.points[f[1] as usize],
+                );
+                PathElement::new(vec![(a.x, a.y), (b.x, b.y)], red.stroke_width(2))
+            }))?
+            .label("tracked boundary")
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], red.stroke_width(2)));
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font((FONT, 12))
+            .draw()?;
         root.present()?;
         Ok(())
     })
@@ -311,9 +491,14 @@ mod tests {
     fn figures_are_written_as_png() {
         let dir = tempfile::tempdir().unwrap();
         let h = dir.path().join("h.png");
-        quality_histograms(&h, &[("initial".into(), [5, 3, 1, 0, 0, 0, 0, 0, 0, 0, 2])]).unwrap();
+        let counts = [5, 3, 1, 0, 0, 0, 0, 0, 0, 0, 2];
+        let sets = vec![
+            ("FEMWARP".to_string(), counts),
+            ("improved".to_string(), counts),
+        ];
+        quality_histograms(&h, &[("t = 1".into(), sets)]).unwrap();
         let img = image::open(&h).unwrap();
-        assert_eq!((img.width(), img.height()), (420, 300));
+        assert_eq!((img.width(), img.height()), (560, 340));
         let from: Vec<Point<2>> = (0..20)
             .map(|i| {
                 let t = i as f64 / 20.0 * std::f64::consts::TAU;

@@ -17,20 +17,14 @@ const PALETTE: [RGBColor; 6] = [
     RGBColor(227, 119, 194),
 ];
 
-/// Draws the volume (3D, mL) or area (2D, mm^2) over time of every ventricle, their total,
-/// the segmentation's total and the truth's when known.
-pub fn volume_plot(path: &Path, title: &str, dim: usize, rows: &[VolumeRow]) -> Result<()> {
-    if rows.is_empty() {
-        return Err(Error::BadInput("no volume to plot".into()));
-    }
-    // 3D volumes in mL, 2D areas in mm^2.
-    let (scale, unit, what) = if dim == 3 {
-        (1e-3, "mL", "volume")
-    } else {
-        (1.0, "mm²", "area")
-    };
+/// One plotted line: label, points, style, dashed.
+type Line = (String, Vec<(f64, f64)>, ShapeStyle, bool);
+
+/// The lines of [`volume_plot`]: each ventricle, the total, the segmentation's and the truth's
+/// totals, scaled by `scale`.
+fn volume_lines(rows: &[VolumeRow], scale: f64) -> Vec<Line> {
     let n = rows.iter().map(|r| r.ventricles.len()).max().unwrap_or(0);
-    let mut lines: Vec<(String, Vec<(f64, f64)>, ShapeStyle, bool)> = Vec::new();
+    let mut lines: Vec<Line> = Vec::new();
     for k in 0..n {
         let pts = rows
             .iter()
@@ -60,6 +54,22 @@ pub fn volume_plot(path: &Path, title: &str, dim: usize, rows: &[VolumeRow]) -> 
     if !truth.is_empty() {
         lines.push(("total, truth".into(), truth, RED.stroke_width(2), true));
     }
+    lines
+}
+
+/// Draws the volume (3D, mL) or area (2D, mm^2) over time of every ventricle, their total,
+/// the segmentation's total and the truth's when known.
+pub fn volume_plot(path: &Path, title: &str, dim: usize, rows: &[VolumeRow]) -> Result<()> {
+    if rows.is_empty() {
+        return Err(Error::BadInput("no volume to plot".into()));
+    }
+    // 3D volumes in mL, 2D areas in mm^2.
+    let (scale, unit, what) = if dim == 3 {
+        (1e-3, "mL", "volume")
+    } else {
+        (1.0, "mm²", "area")
+    };
+    let lines = volume_lines(rows, scale);
     let t0 = rows.iter().map(|r| r.time).fold(f64::INFINITY, f64::min);
     let t1 = rows
         .iter()
