@@ -415,14 +415,8 @@ fn register_recovers_the_phantom_rigid_motion() {
     assert!(out.exists());
     // 2D against 3D is bad input.
     let crop = data("mni_ventricles_crop.nii.gz");
-    let (code, _, stderr) = ventrack(&[
-        "register",
-        s(&input),
-        s(&crop),
-        "--out",
-        s(&out),
-        "--force",
-    ]);
+    let (code, _, stderr) =
+        ventrack(&["register", s(&input), s(&crop), "--out", s(&out), "--force"]);
     assert_eq!(code, 2, "{stderr}");
     assert!(stderr.contains("mni_ventricles_crop.nii.gz"), "{stderr}");
 }

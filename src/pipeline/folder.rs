@@ -411,7 +411,7 @@ where
 /// The quality histograms: the initial mesh, then at every later time FEMWARP's last step
 /// and the improved mesh on one axis.
 fn histograms(path: &Path, rec: &Record) -> Result<()> {
-    type Panel = (String, Vec<(String, [usize; 11])>);
+    use crate::report::HistogramPanel as Panel;
     let initial = rec.initial.as_ref().map(|q| {
         let p: Panel = ("initial mesh".into(), vec![("initial".into(), q.histogram)]);
         p

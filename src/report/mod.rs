@@ -56,14 +56,14 @@ pub fn bin_label(i: usize) -> String {
     }
 }
 
+/// One histogram panel: its title and one or two labelled sets of the 11 bin counts.
+pub type HistogramPanel = (String, Vec<(String, [usize; 11])>);
+
 /// Quality histograms, one panel per time: `panels` holds a title and one or two
 /// `(label, the 11 bin counts of [`crate::quality::QualityStats::histogram`])` (FEMWARP's last
 /// step and after the improvement), drawn side by side on a log count axis so that the few
 /// worst cells stay visible.
-pub fn quality_histograms(
-    path: &Path,
-    panels: &[(String, Vec<(String, [usize; 11])>)],
-) -> Result<()> {
+pub fn quality_histograms(path: &Path, panels: &[HistogramPanel]) -> Result<()> {
     if panels.is_empty() {
         return Err(Error::BadInput("no histogram to draw".into()));
     }
