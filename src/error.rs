@@ -69,6 +69,9 @@ pub enum Error {
     /// The pipeline: scenarios and the run.
     #[error(transparent)]
     Track(#[from] crate::pipeline::TrackError),
+    /// A size from the input beyond the memory budget (`--max-memory`).
+    #[error(transparent)]
+    Budget(#[from] crate::budget::BudgetError),
 }
 
 impl Error {
@@ -87,6 +90,7 @@ impl Error {
             Error::Quality(e) => e.exit_code(),
             Error::Format(e) => e.exit_code(),
             Error::Track(e) => e.exit_code(),
+            Error::Budget(e) => e.exit_code(),
         }
     }
 

@@ -26,6 +26,7 @@
 #![warn(missing_docs)]
 
 pub mod boundary;
+pub mod budget;
 pub mod cli;
 pub mod error;
 pub mod geometry;

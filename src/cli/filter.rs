@@ -29,8 +29,8 @@ pub fn run(a: Args) -> Result<()> {
     super::args::check_not_input(&a.out, &[&a.input])?;
     let vol = io::read_volume(&a.input, &ReadOptions::default())?;
     let out = match (a.mean, a.median) {
-        (Some(k), None) => image::mean_filter(&vol, k)?,
-        (None, Some(k)) => image::median_filter(&vol, k)?,
+        (Some(k), None) => image::mean_filter(&vol, k).map_err(|e| e.in_file(&a.input))?,
+        (None, Some(k)) => image::median_filter(&vol, k).map_err(|e| e.in_file(&a.input))?,
         _ => return Err(Error::BadInput("give --mean K or --median K".into())),
     };
     io::write_volume(&a.out, &out, "image")

@@ -25,6 +25,10 @@ pub struct Cli {
     /// The task to run.
     #[command(subcommand)]
     pub command: Command,
+    /// Memory budget for every size read from a file or a flag (suffix K, M, G or T): a size
+    /// beyond it is bad input (exit 2). The same default on every machine.
+    #[arg(long, global = true, value_name = "BYTES", default_value = "8G", value_parser = crate::budget::parse_size)]
+    pub max_memory: u64,
 }
 
 /// The subcommands.
@@ -65,6 +69,7 @@ pub enum Command {
 /// Parses the command line, runs the subcommand and returns the process exit code.
 pub fn main() -> i32 {
     let cli = Cli::parse();
+    crate::budget::set_max_memory(cli.max_memory);
     // The stages make many short parallel calls (a CG iteration, a level-set sweep). Made from
     // the main thread, each one is handed to the pool and the caller sleeps until it is done;
     // made from a pool thread, a call too small to split runs in place. So the command runs on

@@ -111,6 +111,13 @@ where
     check_inputs(&mesh, &part, &targets)?;
     // All input checks done: only now touch the output folder.
     let out = &args.out;
+    let inputs: Vec<&std::path::Path> = args
+        .targets
+        .iter()
+        .chain([&args.mesh])
+        .map(|p| p.as_path())
+        .collect();
+    crate::io::check_output_folder(out, &inputs)?;
     if out.join("series.pvd").exists() && !args.force {
         return Err(Error::BadInput(format!(
             "{} already holds a warp result (series.pvd); pass --force to replace it",
@@ -118,6 +125,7 @@ where
         )));
     }
     create_out_dir(out)?;
+    crate::io::watch_output_folder(out);
     let mut series = Series::start(out, &mesh, times)?;
     let quiet = args.quiet;
     let result = warp(

@@ -9,6 +9,34 @@ pub enum ImageError {
     /// A filter window of size 0.
     #[error("filter size k must be at least 1")]
     FilterSize,
+    /// A filter window larger than the image along every axis.
+    #[error("filter size k = {k} is larger than the image ({}x{}x{} voxels)", .dims[0], .dims[1], .dims[2])]
+    FilterTooLarge {
+        /// The window size.
+        k: usize,
+        /// The grid size.
+        dims: [usize; 3],
+    },
+    /// A median filter whose work (window values gathered over all voxels) is above the limit.
+    #[error("a {k}-wide median on {voxels} voxels gathers {values} values, above the limit of {limit}: use a smaller k or the mean filter")]
+    FilterWork {
+        /// The window size.
+        k: usize,
+        /// Voxels filtered.
+        voxels: usize,
+        /// Values gathered (saturated).
+        values: u128,
+        /// The limit.
+        limit: u128,
+    },
+    /// A volume whose values are not one per voxel.
+    #[error("the volume has {len} values for {}x{}x{} voxels", .dims[0], .dims[1], .dims[2])]
+    DataLength {
+        /// Values held.
+        len: usize,
+        /// The grid size.
+        dims: [usize; 3],
+    },
     /// A neighbour count that does not fit the dimension.
     #[error("connectivity {n} is not valid in {}: use {}", dim_name(*.is_2d), valid_counts(*.is_2d))]
     Connectivity {

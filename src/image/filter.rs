@@ -30,9 +30,47 @@ fn window(k: usize) -> (isize, isize) {
     (lo, lo + k as isize - 1)
 }
 
-fn check_k(k: usize) -> Result<()> {
+/// Most window values a median filter gathers over the whole image (2^32, some seconds):
+/// beyond it a size from a flag or a scenario would run for minutes or hours.
+pub const MEDIAN_WORK_LIMIT: u128 = 1 << 32;
+
+/// Checks a window size against the image: at least 1, not larger than the image along
+/// every axis (the mirrored border would then repeat the image inside one window), and the
+/// volume's values one per voxel.
+fn check_k(vol: &Volume, k: usize) -> Result<()> {
     if k == 0 {
         return Err(ImageError::FilterSize.into());
+    }
+    if vol.data.len() != vol.dims.iter().product::<usize>() {
+        return Err(ImageError::DataLength {
+            len: vol.data.len(),
+            dims: vol.dims,
+        }
+        .into());
+    }
+    if vol.dims.iter().all(|&n| k > n) {
+        return Err(ImageError::FilterTooLarge { k, dims: vol.dims }.into());
+    }
+    Ok(())
+}
+
+/// The window values a median gathers over the whole image: voxels times `k` per filtered
+/// axis, refused above [`MEDIAN_WORK_LIMIT`].
+fn check_median_work(vol: &Volume, k: usize) -> Result<()> {
+    let per_voxel = vol
+        .dims
+        .iter()
+        .filter(|&&n| n > 1)
+        .fold(1u128, |a, _| a.saturating_mul(k as u128));
+    let values = per_voxel.saturating_mul(vol.len() as u128);
+    if values > MEDIAN_WORK_LIMIT {
+        return Err(ImageError::FilterWork {
+            k,
+            voxels: vol.len(),
+            values,
+            limit: MEDIAN_WORK_LIMIT,
+        }
+        .into());
     }
     Ok(())
 }
@@ -40,7 +78,7 @@ fn check_k(k: usize) -> Result<()> {
 /// The mean of every `k x k` (2D) or `k x k x k` (3D) window, as in the paper's mask filters
 /// (it used k = 3, 4 and 6). Separable running sums in `f64`: O(1) work per voxel whatever `k`.
 pub fn mean_filter(vol: &Volume, k: usize) -> Result<Volume> {
-    check_k(k)?;
+    check_k(vol, k)?;
     // f32 between the passes (as the image), f64 in the running sums.
     let mut cur: Vec<f32> = vol.data.clone();
     let mut next = vec![0.0f32; cur.len()];
@@ -109,14 +147,17 @@ fn box_axis(src: &[f32], dst: &mut [f32], dims: [usize; 3], axis: usize, k: usiz
 /// For an even number of values it takes the upper of the two middle ones (rank `count / 2`
 /// from 0, as scipy). Cost O(k^D) per voxel.
 pub fn median_filter(vol: &Volume, k: usize) -> Result<Volume> {
-    check_k(k)?;
+    check_k(vol, k)?;
+    check_median_work(vol, k)?;
     let (lo, hi) = window(k);
     let [nx, ny, nz] = vol.dims;
     let zr = if nz > 1 { (lo, hi) } else { (0, 0) };
     let yr = if ny > 1 { (lo, hi) } else { (0, 0) };
     let xr = if nx > 1 { (lo, hi) } else { (0, 0) };
     let mut out = vec![0.0f32; vol.len()];
-    let mut buf = Vec::with_capacity(k * k * k);
+    let count = |n: usize| if n > 1 { k } else { 1 };
+    // check_median_work bounds this product by MEDIAN_WORK_LIMIT.
+    let mut buf = Vec::with_capacity(count(nx) * count(ny) * count(nz));
     for z in 0..nz {
         for y in 0..ny {
             for x in 0..nx {
@@ -194,10 +235,14 @@ mod tests {
     #[test]
     fn mean_filter_matches_the_definition_for_odd_and_even_k() {
         for (dims, ks) in [
-            ([9, 7, 1], vec![1, 2, 3, 4, 6, 15]),
-            ([6, 5, 4], vec![2, 3, 4, 7]),
+            ([9, 7, 1], vec![1, 2, 3, 4, 6, 8, 9]),
+            ([6, 5, 4], vec![2, 3, 4, 5, 6]),
         ] {
             let v = noisy(dims, 3);
+            // A window larger than the image along every axis is bad input.
+            let e = mean_filter(&v, dims[0] + 1).unwrap_err();
+            assert_eq!(e.exit_code(), 2);
+            assert!(e.to_string().contains("larger than the image"), "{e}");
             for k in ks {
                 let f = mean_filter(&v, k).unwrap();
                 let b = brute_mean(&v, k);

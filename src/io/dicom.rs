@@ -29,7 +29,9 @@ use nalgebra::{Matrix3, Vector3};
 
 use super::FormatError;
 use crate::image::Volume;
-use crate::{Error, Result};
+use crate::{budget, Error, Result};
+
+mod walk;
 
 const SAMPLES_PER_PIXEL: Tag = Tag(0x0028, 0x0002);
 const NUMBER_OF_FRAMES: Tag = Tag(0x0028, 0x0008);
@@ -156,6 +158,8 @@ fn pixel_layout(obj: &InMemDicomObject, path: &Path) -> Result<PixelLayout> {
     if rows <= 0 || cols <= 0 {
         return Err(FormatError::NoPixels { cols, rows }.in_file(path));
     }
+    let d = [rows as u64, cols as u64];
+    budget::check_dims(&format!("{}: Rows x Columns", path.display()), &d, 8)?;
     let bits = int(obj, BITS_ALLOCATED, path, "BitsAllocated")?;
     if !matches!(bits, 8 | 16 | 32) {
         return Err(FormatError::BitsAllocated { bits }.in_file(path));
@@ -305,6 +309,7 @@ fn pixel_values(bytes: &[u8], layout: &PixelLayout, (slope, intercept): (f64, f6
 
 /// Reads one file of a series: its layout, placement, series and rescaled values.
 fn read_slice(path: &Path) -> Result<Slice> {
+    walk::check_lengths(path, &super::input::read_input(path)?)?;
     let obj = open_file(path)
         .map_err(|e| Error::bad_file(path, format!("not a readable DICOM file: {e}")))?;
     let syntax = obj

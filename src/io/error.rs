@@ -28,6 +28,26 @@ pub enum FormatError {
         components: usize,
     },
 
+    // Opening inputs.
+    /// An input path that is not a regular file.
+    #[error("expected a file, found {found}")]
+    NotAFile {
+        /// What is there (`a folder`).
+        found: String,
+    },
+    /// An input the system cannot read (permissions, a device error).
+    #[error("cannot read: {reason}")]
+    Unreadable {
+        /// The system's message.
+        reason: String,
+    },
+    /// Text with bytes that are not UTF-8.
+    #[error("line {line}: not UTF-8 text")]
+    NotUtf8 {
+        /// The line of the first bad byte (from 1).
+        line: usize,
+    },
+
     // Choosing the format.
     /// A mesh file name with an extension no mesh reader knows.
     #[error("unknown mesh format (expected .vtu, .vtk or .vtk.gz)")]
@@ -131,10 +151,24 @@ pub enum FormatError {
         colour: String,
     },
     /// A TIFF page whose samples are of a type not read.
-    #[error("page {page}: unsupported sample type")]
+    #[error("page {page}: unsupported sample type{detail}")]
     TiffSampleType {
         /// The page (from 0).
         page: usize,
+        /// What the page declares (` (4-bit grey)`), or empty.
+        detail: String,
+    },
+    /// A TIFF page whose decoded samples are not one per pixel.
+    #[error("page {page}: {samples} samples decoded for {width}x{height} pixels")]
+    TiffSampleCount {
+        /// The page (from 0).
+        page: usize,
+        /// Samples decoded.
+        samples: usize,
+        /// Its width.
+        width: usize,
+        /// Its height.
+        height: usize,
     },
     /// A volume of several slices written as PNG.
     #[error("PNG holds one slice, but the volume has {slices} slices (write .vti or .nii.gz)")]
@@ -152,6 +186,50 @@ pub enum FormatError {
     },
 
     // NIfTI.
+    /// A header whose `sizeof_hdr` is neither 348 (NIfTI-1) nor 540 (NIfTI-2), in either byte
+    /// order.
+    #[error("sizeof_hdr is {found}, expected 348 (NIfTI-1)")]
+    NiftiHeaderSize {
+        /// The field as read little-endian.
+        found: i64,
+    },
+    /// A NIfTI-2 file (`sizeof_hdr` 540).
+    #[error("is NIfTI-2 (sizeof_hdr 540), which is not read: convert it to NIfTI-1 (e.g. nibabel, `fslchfiletype NIFTI_GZ`)")]
+    Nifti2,
+    /// A single-file header whose magic is not `n+1`.
+    #[error("magic {found:?} is not \"n+1\" (a single-file .nii)")]
+    NiftiMagic {
+        /// The magic bytes, as text.
+        found: String,
+    },
+    /// A `vox_offset` that is not a byte offset inside the file, after the header.
+    #[error("vox_offset {value} is {problem}")]
+    NiftiVoxOffset {
+        /// The field.
+        value: f64,
+        /// What is wrong (`beyond the file's 1000 bytes`).
+        problem: String,
+    },
+    /// A header extension that runs past `vox_offset`.
+    #[error("header extension at byte {at} declares {size} bytes, past vox_offset {vox_offset}")]
+    NiftiExtension {
+        /// Where it starts.
+        at: usize,
+        /// Its `esize`.
+        size: i64,
+        /// The header's `vox_offset`.
+        vox_offset: usize,
+    },
+    /// A `bitpix` that is not the size of the data type.
+    #[error("bitpix {bitpix} does not match datatype {datatype} ({bits} bits)")]
+    NiftiBitpix {
+        /// The field.
+        bitpix: i16,
+        /// The header's datatype name.
+        datatype: String,
+        /// The bits of that type.
+        bits: usize,
+    },
     /// A header whose `dim[0]` is not 1 to 7.
     #[error("bad dim[0] = {dim0}")]
     NiftiRank {
@@ -185,7 +263,7 @@ pub enum FormatError {
         name: String,
     },
     /// Fewer voxels than the header announces.
-    #[error("holds {found} voxels, header says {expected}")]
+    #[error("holds {found} voxels after vox_offset, header says {expected}")]
     VoxelCount {
         /// Voxels in the file.
         found: usize,
@@ -213,6 +291,20 @@ pub enum FormatError {
     SamplesPerPixel {
         /// `SamplesPerPixel`.
         samples: i64,
+    },
+    /// An element whose declared length runs past the end of the file.
+    #[error("element ({group:04X},{element:04X}) at byte {at} declares {length} bytes, but the file ends at byte {file_len}")]
+    DicomLength {
+        /// The tag's group.
+        group: u16,
+        /// The tag's element.
+        element: u16,
+        /// Where its value starts.
+        at: usize,
+        /// The declared length.
+        length: u64,
+        /// The file's size.
+        file_len: usize,
     },
     /// Several frames in one file.
     #[error("multi-frame file ({frames} frames): only one slice per file is supported")]

@@ -22,7 +22,7 @@ use super::vtu::check_fields;
 use super::{write_atomic, AnyMesh, AnySurface, Fields, ReadOptions};
 use crate::geometry::{Dim, Dimension, Mesh, Surface};
 use crate::{Error, Result};
-use std::io::{Read, Write};
+use std::io::Write;
 use std::path::Path;
 
 /// Reads a legacy VTK unstructured grid (`.vtk` or `.vtk.gz`, ASCII or BINARY) as a mesh.
@@ -144,18 +144,12 @@ fn parsed(path: &Path) -> Result<Legacy> {
     parse(&bytes).map_err(|m| Error::bad_file(path, m))
 }
 
-/// The file's bytes, gunzipped when they start with the gzip magic number.
+/// The file's bytes, gunzipped when they start with the gzip magic number (within the
+/// memory budget).
 fn load(path: &Path) -> Result<Vec<u8>> {
-    let mut bytes = Vec::new();
-    std::fs::File::open(path)
-        .and_then(|mut f| f.read_to_end(&mut bytes))
-        .map_err(|e| Error::io(path, e))?;
+    let bytes = super::input::read_input(path)?;
     if bytes.starts_with(&[0x1f, 0x8b]) {
-        let mut out = Vec::new();
-        flate2::read::MultiGzDecoder::new(&bytes[..])
-            .read_to_end(&mut out)
-            .map_err(|e| Error::bad_file(path, format!("gzip: {e}")))?;
-        bytes = out;
+        return super::input::gunzip_input(path, &bytes);
     }
     Ok(bytes)
 }
@@ -329,6 +323,12 @@ impl<'a> Cursor<'a> {
             .map_err(|_| format!("expected {what}, found bytes that are not text"))
     }
 
+    /// A capacity for `n` values declared by the file: no more than the bytes left, since
+    /// each value takes at least one (a count is never trusted for an allocation).
+    fn capacity(&self, n: usize) -> usize {
+        n.min(self.b.len() - self.pos)
+    }
+
     /// The bytes of `n` binary values of `ty`.
     fn block(&mut self, n: usize, ty: Scalar, what: &str) -> Result<&'a [u8], String> {
         let len = n
@@ -349,7 +349,7 @@ impl<'a> Cursor<'a> {
         }
         // Values of a `float` array are rounded to single precision, as VTK reads them.
         let single = ty == Scalar::F32;
-        let mut v = Vec::with_capacity(n.min(1 << 24));
+        let mut v = Vec::with_capacity(self.capacity(n));
         for _ in 0..n {
             let t = self.token(what)?;
             let x = if single {
@@ -379,7 +379,7 @@ impl<'a> Cursor<'a> {
                 })
                 .collect();
         }
-        let mut v = Vec::with_capacity(n.min(1 << 24));
+        let mut v = Vec::with_capacity(self.capacity(n));
         for _ in 0..n {
             let t = self.token(what)?;
             v.push(t.parse::<i64>().map_err(|_| bad_value(what, t))?);
@@ -415,8 +415,8 @@ impl<'a> Cursor<'a> {
             return Ok((conn, starts.into_iter().skip(1).collect()));
         }
         let flat = self.ints(size, Scalar::I32, &format!("the {kw} list"))?;
-        let mut conn = Vec::with_capacity(size.saturating_sub(n));
-        let mut offsets = Vec::with_capacity(n);
+        let mut conn = Vec::with_capacity(flat.len().saturating_sub(n));
+        let mut offsets = Vec::with_capacity(n.min(flat.len()));
         let mut at = 0usize;
         for c in 0..n {
             let k = *flat.get(at).ok_or_else(|| {
@@ -491,7 +491,10 @@ fn parse(bytes: &[u8]) -> Result<Legacy, String> {
             "POINTS" => {
                 let n = count(&words, 1, "number of points")?;
                 let ty = Scalar::parse(words.get(2).ok_or("POINTS: missing the type")?)?;
-                let v = c.reals(3 * n, ty, "point coordinates")?;
+                let n3 = n
+                    .checked_mul(3)
+                    .ok_or("POINTS: the number of points is too large")?;
+                let v = c.reals(n3, ty, "point coordinates")?;
                 f.points = v.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect();
             }
             "CELLS" | "POLYGONS" | "LINES" | "VERTICES" | "TRIANGLE_STRIPS" => {
@@ -538,6 +541,7 @@ fn parse_header(bytes: &[u8]) -> Result<(Cursor<'_>, Dataset), String> {
     if !head.starts_with("# vtk DataFile") {
         return Err("not a legacy VTK file (no '# vtk DataFile' header)".into());
     }
+    check_version(head)?;
     if c.pos >= bytes.len() {
         return Err("file ends after the header".into());
     }
@@ -571,6 +575,23 @@ fn parse_header(bytes: &[u8]) -> Result<(Cursor<'_>, Dataset), String> {
     Ok((c, dataset))
 }
 
+/// The versions read: 1.0 to 5.1 (`# vtk DataFile Version X.Y`; the 2.0 and 3.0 layouts, 4.x
+/// with its METADATA blocks and 5.x with OFFSETS/CONNECTIVITY).
+fn check_version(head: &str) -> Result<(), String> {
+    let words: Vec<&str> = head.split_whitespace().collect();
+    let known = ["1.0", "2.0", "3.0", "4.0", "4.1", "4.2", "5.0", "5.1"];
+    match words.as_slice() {
+        ["#", "vtk", "DataFile", "Version", v, ..] if known.contains(v) => Ok(()),
+        ["#", "vtk", "DataFile", "Version", v, ..] => Err(format!(
+            "'# vtk DataFile Version {v}': only versions 1.0 to 5.1 are read"
+        )),
+        _ => Err(format!(
+            "header '{}' has no version ('# vtk DataFile Version X.Y')",
+            head.trim_end()
+        )),
+    }
+}
+
 /// A `SCALARS name type [ncomp]` block of the attribute section `(sec, n)`: `fixed`,
 /// `boundary_id` (point) and `region` (cell) are kept, others read and dropped.
 fn parse_scalars(
@@ -591,7 +612,7 @@ fn parse_scalars(
         Some(["LOOKUP_TABLE", _]) => {}
         _ => return Err(format!("expected LOOKUP_TABLE after SCALARS {name}")),
     }
-    let v = c.reals(n * ncomp, ty, &format!("a value of '{name}'"))?;
+    let v = c.reals(n.saturating_mul(ncomp), ty, &format!("a value of '{name}'"))?;
     match (sec, name, ncomp) {
         ("point", "fixed", 1) => f.fixed = Some(v),
         ("point", "boundary_id", 1) => f.boundary_id = Some(v),
@@ -612,7 +633,7 @@ fn skip_field(c: &mut Cursor, words: &[&str]) -> Result<(), String> {
         let k = count(&a, 1, "number of components")?;
         let n = count(&a, 2, "number of tuples")?;
         let ty = Scalar::parse(a.get(3).ok_or("FIELD array: missing the type")?)?;
-        c.skip(n * k, ty, a[0])?;
+        c.skip(n.saturating_mul(k), ty, a[0])?;
         // Version 5.x may follow each array with a METADATA block.
         c.skip_space();
         if c.b[c.pos..].starts_with(b"METADATA") {
@@ -644,7 +665,7 @@ fn skip_attribute(
                 "TENSORS6" => 6,
                 _ => 3,
             };
-            c.skip(n * k, ty, kw)
+            c.skip(n.saturating_mul(k), ty, kw)
         }
         "TEXTURE_COORDINATES" => {
             let (_, n) = in_section()?;
@@ -654,18 +675,18 @@ fn skip_attribute(
                     .get(3)
                     .ok_or("TEXTURE_COORDINATES: missing the type")?,
             )?;
-            c.skip(n * dim, ty, kw)
+            c.skip(n.saturating_mul(dim), ty, kw)
         }
         "COLOR_SCALARS" => {
             let (_, n) = in_section()?;
             let k = count(words, 2, "number of components")?;
             let ty = if c.binary { Scalar::U8 } else { Scalar::F32 };
-            c.skip(n * k, ty, kw)
+            c.skip(n.saturating_mul(k), ty, kw)
         }
         "LOOKUP_TABLE" => {
             let n = count(words, 2, "table size")?;
             let ty = if c.binary { Scalar::U8 } else { Scalar::F32 };
-            c.skip(4 * n, ty, kw)
+            c.skip(n.saturating_mul(4), ty, kw)
         }
         other => Err(format!(
             "unsupported legacy VTK keyword '{}'",

@@ -20,7 +20,14 @@
 //! `region`, `inverse_mean_ratio`, `inverted`.
 
 mod error;
+mod input;
+pub(crate) use input::read_input;
+mod output;
 pub use error::FormatError;
+pub use output::{
+    canonical, check_output_file, check_output_folder, open_output_folder,
+    remove_stale_temporaries, watch_output_folder, MANIFEST,
+};
 
 mod dicom;
 mod grid;
@@ -245,7 +252,9 @@ pub fn write_atomic(
         let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
         write(&mut w)?;
         w.into_inner().map_err(|e| e.into_error())?.sync_data()?;
-        std::fs::rename(&tmp, path)
+        std::fs::rename(&tmp, path)?;
+        output::wrote(path);
+        Ok(())
     })();
     result.map_err(|e| {
         let _ = std::fs::remove_file(&tmp);

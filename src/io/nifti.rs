@@ -1,17 +1,17 @@
-//! NIfTI-1 volumes (`.nii`, `.nii.gz`), through the `nifti` crate for reading: the geometry
-//! from the sform, else the qform, else the voxel sizes (see the module notes of
-//! [`read_volume`](super::read_volume)); any grey voxel type, scaled by `scl_slope` /
-//! `scl_inter`. Written as float32 with the geometry in the sform.
+//! NIfTI-1 volumes (`.nii`, `.nii.gz`), the header parsed by the `nifti` crate and the data
+//! read here at `vox_offset`: the geometry from the sform, else the qform, else the voxel
+//! sizes (see the module notes of [`read_volume`](super::read_volume)); any grey voxel type,
+//! scaled by `scl_slope` / `scl_inter`. Written as float32 with the geometry in the sform.
 
 use std::io::Write;
 use std::path::Path;
 
 use nalgebra::{Matrix3, Vector3};
-use nifti::{NiftiHeader, NiftiObject, NiftiType as T, NiftiVolume, ReaderOptions};
+use nifti::{NiftiHeader, NiftiType as T};
 
-use super::{write_atomic, FormatError};
+use super::{input, write_atomic, FormatError};
 use crate::image::Volume;
-use crate::{Error, Result};
+use crate::{budget, Error, Result};
 
 /// Splits a 3x3 linear map (columns: world step along each grid axis) into direction cosines
 /// and spacing.
@@ -94,48 +94,222 @@ fn nifti_affine(h: &NiftiHeader) -> (Matrix3<f64>, [f64; 3]) {
     }
 }
 
-/// The voxel values as `f32`, whatever their stored type.
-fn voxel_values(path: &Path, vol: nifti::InMemNiftiVolume) -> Result<Vec<f32>> {
-    let conv = |e: nifti::NiftiError| Error::bad_file(path, format!("bad voxel data: {e}"));
-    Ok(match vol.data_type() {
-        T::Uint8 => cast(vol.into_nifti_typed_data::<u8>().map_err(conv)?),
-        T::Int8 => cast(vol.into_nifti_typed_data::<i8>().map_err(conv)?),
-        T::Uint16 => cast(vol.into_nifti_typed_data::<u16>().map_err(conv)?),
-        T::Int16 => cast(vol.into_nifti_typed_data::<i16>().map_err(conv)?),
-        T::Uint32 => cast(vol.into_nifti_typed_data::<u32>().map_err(conv)?),
-        T::Int32 => cast(vol.into_nifti_typed_data::<i32>().map_err(conv)?),
-        T::Uint64 => cast(vol.into_nifti_typed_data::<u64>().map_err(conv)?),
-        T::Int64 => cast(vol.into_nifti_typed_data::<i64>().map_err(conv)?),
-        T::Float32 => vol.into_nifti_typed_data::<f32>().map_err(conv)?,
-        T::Float64 => cast(vol.into_nifti_typed_data::<f64>().map_err(conv)?),
-        other => {
-            return Err(FormatError::VoxelType {
-                name: format!("{other:?}"),
-            }
-            .in_file(path))
-        }
+/// The bytes of one stored voxel of `t`, for the grey types read; `None` for the others.
+fn voxel_bytes(t: T) -> Option<usize> {
+    Some(match t {
+        T::Uint8 | T::Int8 => 1,
+        T::Uint16 | T::Int16 => 2,
+        T::Uint32 | T::Int32 | T::Float32 => 4,
+        T::Uint64 | T::Int64 | T::Float64 => 8,
+        _ => return None,
     })
 }
 
-/// Reads a NIfTI-1 file (`.nii` or `.nii.gz`) as a volume.
-pub(super) fn read_nifti(path: &Path) -> Result<Volume> {
-    let obj = ReaderOptions::new()
-        .read_file(path)
-        .map_err(|e| Error::bad_file(path, format!("not a readable NIfTI file: {e}")))?;
-    let h = obj.header().clone();
+/// The voxel values as `f32` from the raw bytes of the data (voxels of type `t`).
+fn voxel_values(raw: &[u8], t: T, big_endian: bool) -> Vec<f32> {
+    macro_rules! conv {
+        ($ty:ty, $n:expr) => {
+            raw.chunks_exact($n)
+                .map(|c| {
+                    let mut a = [0u8; $n];
+                    a.copy_from_slice(c);
+                    (if big_endian {
+                        <$ty>::from_be_bytes(a)
+                    } else {
+                        <$ty>::from_le_bytes(a)
+                    }) as f32
+                })
+                .collect()
+        };
+    }
+    match t {
+        T::Uint8 => raw.iter().map(|&b| f32::from(b)).collect(),
+        T::Int8 => raw.iter().map(|&b| f32::from(b as i8)).collect(),
+        T::Uint16 => conv!(u16, 2),
+        T::Int16 => conv!(i16, 2),
+        T::Uint32 => conv!(u32, 4),
+        T::Int32 => conv!(i32, 4),
+        T::Float32 => conv!(f32, 4),
+        T::Uint64 => conv!(u64, 8),
+        T::Int64 => conv!(i64, 8),
+        _ => conv!(f64, 8),
+    }
+}
+
+/// The size of a NIfTI-1 header.
+const HEADER_BYTES: usize = 348;
+/// Where a single-file NIfTI-1's extensions start (the header plus its 4-byte extender).
+const EXTENDER_END: usize = 352;
+
+/// The byte order of a header from its `sizeof_hdr` (348 in the file's order; `true` for
+/// big-endian), refusing other sizes and NIfTI-2 (540).
+fn header_byte_order(path: &Path, head: &[u8]) -> Result<bool> {
+    if head.len() < 4 {
+        return Err(FormatError::NiftiHeaderSize { found: 0 }.in_file(path));
+    }
+    let b = [head[0], head[1], head[2], head[3]];
+    let (le, be) = (i32::from_le_bytes(b), i32::from_be_bytes(b));
+    match (le, be) {
+        (348, _) => Ok(false),
+        (_, 348) => Ok(true),
+        (540, _) | (_, 540) => Err(FormatError::Nifti2.in_file(path)),
+        _ => Err(FormatError::NiftiHeaderSize { found: le.into() }.in_file(path)),
+    }
+}
+
+/// Where the voxel data start: `vox_offset`, checked to be a whole byte offset after the
+/// header and its extender and inside the file (whose content is `len` bytes).
+fn data_offset(path: &Path, h: &NiftiHeader, len: usize) -> Result<usize> {
+    let v = f64::from(h.vox_offset);
+    let bad = |problem: String| FormatError::NiftiVoxOffset { value: v, problem }.in_file(path);
+    if !v.is_finite() {
+        return Err(bad("not a finite number".into()));
+    }
+    if v.fract() != 0.0 {
+        return Err(bad("not a whole number of bytes".into()));
+    }
+    if v < EXTENDER_END as f64 {
+        return Err(bad(format!(
+            "before the end of the header ({EXTENDER_END} bytes in a .nii)"
+        )));
+    }
+    if v > len as f64 {
+        return Err(bad(format!("beyond the file's {len} bytes")));
+    }
+    Ok(v as usize)
+}
+
+/// Checks the header extensions (when the extender says there are any): each `esize` a
+/// positive multiple of 16 that ends at or before `vox_offset`.
+fn check_extensions(path: &Path, bytes: &[u8], offset: usize, big_endian: bool) -> Result<()> {
+    if bytes.get(HEADER_BYTES).copied().unwrap_or(0) == 0 {
+        return Ok(());
+    }
+    let mut at = EXTENDER_END;
+    while at + 8 <= offset {
+        let b = [bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]];
+        let size = i64::from(if big_endian {
+            i32::from_be_bytes(b)
+        } else {
+            i32::from_le_bytes(b)
+        });
+        if size < 16 || size % 16 != 0 || at as i64 + size > offset as i64 {
+            return Err(FormatError::NiftiExtension {
+                at,
+                size,
+                vox_offset: offset,
+            }
+            .in_file(path));
+        }
+        at += size as usize;
+    }
+    Ok(())
+}
+
+/// The file's content: gunzipped when it starts with the gzip magic, within the budget.
+fn nifti_bytes(path: &Path) -> Result<Vec<u8>> {
+    let bytes = input::read_input(path)?;
+    if bytes.starts_with(&[0x1f, 0x8b]) {
+        return input::gunzip_input(path, &bytes);
+    }
+    Ok(bytes)
+}
+
+/// A header checked against its file.
+struct Checked {
+    header: NiftiHeader,
+    dims: [usize; 3],
+    /// The voxel type and its bytes.
+    voxel: (T, usize),
+    /// Where the voxels start.
+    offset: usize,
+    big_endian: bool,
+}
+
+/// The voxel type of the header, with its bytes (checked against `bitpix`).
+fn voxel_type(path: &Path, h: &NiftiHeader) -> Result<(T, usize)> {
+    let found = h
+        .data_type()
+        .ok()
+        .and_then(|t| voxel_bytes(t).map(|b| (t, b)));
+    let Some((t, each)) = found else {
+        return Err(FormatError::VoxelType {
+            name: h
+                .data_type()
+                .map_or(format!("code {}", h.datatype), |t| format!("{t:?}")),
+        }
+        .in_file(path));
+    };
+    if h.bitpix as usize != 8 * each {
+        return Err(FormatError::NiftiBitpix {
+            bitpix: h.bitpix,
+            datatype: format!("{t:?}"),
+            bits: 8 * each,
+        }
+        .in_file(path));
+    }
+    Ok((t, each))
+}
+
+/// The header, checked against the file: sizes, magic, data type, `bitpix`, `vox_offset`,
+/// extensions, and the voxels' bytes within the file and the budget.
+fn checked_header(path: &Path, bytes: &[u8]) -> Result<Checked> {
+    let big_endian = header_byte_order(path, bytes)?;
+    if bytes.len() < HEADER_BYTES {
+        return Err(Error::bad_file(
+            path,
+            format!(
+                "not a NIfTI file: {} bytes, shorter than the {HEADER_BYTES}-byte header",
+                bytes.len()
+            ),
+        ));
+    }
+    let h = NiftiHeader::from_reader(&bytes[..HEADER_BYTES])
+        .map_err(|e| Error::bad_file(path, format!("not a readable NIfTI header: {e}")))?;
+    if &h.magic != b"n+1\0" {
+        return Err(FormatError::NiftiMagic {
+            found: String::from_utf8_lossy(&h.magic).escape_debug().to_string(),
+        }
+        .in_file(path));
+    }
     let dims = nifti_dims(path, &h)?;
-    let (lin, origin) = nifti_affine(&h);
-    let (direction, spacing) = split_affine(path, &lin)?;
+    let voxel = voxel_type(path, &h)?;
+    let offset = data_offset(path, &h, bytes.len())?;
+    check_extensions(path, bytes, offset, big_endian)?;
+    let d = dims.map(|d| d as u64);
+    budget::check_dims(&format!("{}: the voxels", path.display()), &d, 4)?;
     let n = dims[0] * dims[1] * dims[2];
-    let mut data = voxel_values(path, obj.into_volume())?;
-    if data.len() < n {
+    let available = (bytes.len() - offset) / voxel.1;
+    if available < n {
         return Err(FormatError::VoxelCount {
-            found: data.len(),
+            found: available,
             expected: n,
         }
         .in_file(path));
     }
-    data.truncate(n);
+    Ok(Checked {
+        header: h,
+        dims,
+        voxel,
+        offset,
+        big_endian,
+    })
+}
+
+/// Reads a NIfTI-1 file (`.nii` or `.nii.gz`) as a volume. The header is parsed by the
+/// `nifti` crate but the data are read here, at `vox_offset` (the crate reads them right
+/// after the extensions, which misplaces a file padded before its data), after every size in
+/// the header is checked against the file and the budget.
+pub(super) fn read_nifti(path: &Path) -> Result<Volume> {
+    let bytes = nifti_bytes(path)?;
+    let c = checked_header(path, &bytes)?;
+    let h = &c.header;
+    let (lin, origin) = nifti_affine(h);
+    let (direction, spacing) = split_affine(path, &lin)?;
+    let n = c.dims[0] * c.dims[1] * c.dims[2];
+    let (t, each) = c.voxel;
+    let mut data = voxel_values(&bytes[c.offset..c.offset + n * each], t, c.big_endian);
+    drop(bytes);
     let (slope, inter) = (h.scl_slope, h.scl_inter);
     if slope != 0.0 && slope.is_finite() && inter.is_finite() && (slope != 1.0 || inter != 0.0) {
         for v in &mut data {
@@ -143,27 +317,12 @@ pub(super) fn read_nifti(path: &Path) -> Result<Volume> {
         }
     }
     Ok(Volume {
-        dims,
+        dims: c.dims,
         spacing,
         origin,
         direction,
         data,
     })
-}
-
-fn cast<T: num_like::ToF32>(v: Vec<T>) -> Vec<f32> {
-    v.into_iter().map(|x| x.to_f32()).collect()
-}
-
-mod num_like {
-    /// Lossy conversion of a voxel value to `f32`.
-    pub trait ToF32 {
-        fn to_f32(self) -> f32;
-    }
-    macro_rules! impl_to_f32 {
-        ($($t:ty),*) => { $(impl ToF32 for $t { fn to_f32(self) -> f32 { self as f32 } })* };
-    }
-    impl_to_f32!(u8, i8, u16, i16, u32, i32, u64, i64, f64);
 }
 
 /// Writes a volume as NIfTI-1 (`.nii`, or gzip-compressed if the name ends in `.gz`), float32,

@@ -15,7 +15,7 @@ pub fn read_obj(path: &Path) -> Result<AnySurface> {
         ignore_points: true,
         ignore_lines: false,
     };
-    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let (file, _) = super::input::open_input(path)?;
     let mut reader = std::io::BufReader::new(file);
     // Materials are irrelevant for geometry: ignore `mtllib`.
     let (models, _) =

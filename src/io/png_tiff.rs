@@ -2,7 +2,6 @@
 //! [`read_volume`](super::read_volume) (one PNG, every page of a TIFF, or a stack of slice
 //! files), and 2D volumes and masks written as grey PNG.
 
-use std::fs::File;
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
 
@@ -11,7 +10,7 @@ use nalgebra::{Matrix3, Vector3};
 use super::volume::{extension, is_slice_name};
 use super::{write_atomic, FormatError, VolumeReadOptions};
 use crate::image::Volume;
-use crate::{Error, Result};
+use crate::{budget, Error, Result};
 
 /// A volume from slices stored with rows downward (PNG, TIFF): see the module notes.
 fn screen_volume(dims: [usize; 3], data: Vec<f32>, opts: &VolumeReadOptions) -> Volume {
@@ -56,10 +55,11 @@ fn read_slices(path: &Path) -> Result<Vec<Slice>> {
 /// A PNG as one grey slice: grey images as they are, colour ones through their luma.
 fn read_png(path: &Path) -> Result<Slice> {
     use image::DynamicImage as D;
-    let reader = image::ImageReader::open(path).map_err(|e| Error::io(path, e))?;
+    let (file, _) = super::input::open_input(path)?;
+    let reader = image::ImageReader::new(BufReader::new(file));
     let img = reader
         .with_guessed_format()
-        .map_err(|e| Error::io(path, e))?
+        .map_err(|e| super::input::unreadable(path, &e))?
         .decode()
         .map_err(|e| Error::bad_file(path, format!("not a readable PNG image: {e}")))?;
     let (width, height) = (img.width() as usize, img.height() as usize);
@@ -94,9 +94,9 @@ fn read_png(path: &Path) -> Result<Slice> {
 
 /// Every page of a grey TIFF.
 fn read_tiff(path: &Path) -> Result<Vec<Slice>> {
-    use tiff::decoder::{Decoder, DecodingResult as R};
+    use tiff::decoder::Decoder;
     let bad = |e: tiff::TiffError| Error::bad_file(path, format!("not a readable TIFF image: {e}"));
-    let file = File::open(path).map_err(|e| Error::io(path, e))?;
+    let (file, _) = super::input::open_input(path)?;
     let mut dec = Decoder::new(BufReader::new(file)).map_err(bad)?;
     let mut slices = Vec::new();
     loop {
@@ -110,21 +110,18 @@ fn read_tiff(path: &Path) -> Result<Vec<Slice>> {
             }
             .in_file(path));
         }
-        let (bit_depth, data): (u8, Vec<f32>) = match dec.read_image().map_err(bad)? {
-            R::U8(v) => (8, v.into_iter().map(f32::from).collect()),
-            R::U16(v) => (16, v.into_iter().map(f32::from).collect()),
-            R::I8(v) => (8, v.into_iter().map(f32::from).collect()),
-            R::I16(v) => (16, v.into_iter().map(f32::from).collect()),
-            R::U32(v) => (32, v.into_iter().map(|x| x as f32).collect()),
-            R::I32(v) => (32, v.into_iter().map(|x| x as f32).collect()),
-            R::F32(v) => (32, v),
-            R::F64(v) => (64, v.into_iter().map(|x| x as f32).collect()),
-            _ => return Err(FormatError::TiffSampleType { page }.in_file(path)),
+        let bits = match color {
+            tiff::ColorType::Gray(b) => b,
+            _ => 0,
         };
+        let (w, h) = (w as usize, h as usize);
+        let d = [w as u64, h as u64];
+        budget::check_dims(&format!("{}: page {page}", path.display()), &d, 8)?;
+        let data = page_values(path, page, bits, dec.read_image().map_err(bad)?, [w, h])?;
         let s = Slice {
-            width: w as usize,
-            height: h as usize,
-            bit_depth,
+            width: w,
+            height: h,
+            bit_depth: bits,
             data,
         };
         if let Some(first) = slices.first() {
@@ -137,6 +134,71 @@ fn read_tiff(path: &Path) -> Result<Vec<Slice>> {
         dec.next_image().map_err(bad)?;
     }
     Ok(slices)
+}
+
+/// The grey values of one decoded page of `bits`-bit samples: 1-bit pages unpacked (rows
+/// padded to whole bytes, first pixel in the high bit, values 0 and 1), 8 to 64-bit ones as
+/// they are; other depths are refused, and so is a page that does not decode to one sample
+/// per pixel.
+fn page_values(
+    path: &Path,
+    page: usize,
+    bits: u8,
+    decoded: tiff::decoder::DecodingResult,
+    [w, h]: [usize; 2],
+) -> Result<Vec<f32>> {
+    use tiff::decoder::DecodingResult as R;
+    let refuse = || {
+        FormatError::TiffSampleType {
+            page,
+            detail: format!(" ({bits}-bit grey)"),
+        }
+        .in_file(path)
+    };
+    let data: Vec<f32> = match (bits, decoded) {
+        (1, R::U8(v)) => unpack_bits(&v, w, h).ok_or_else(|| {
+            FormatError::TiffSampleCount {
+                page,
+                samples: v.len() * 8,
+                width: w,
+                height: h,
+            }
+            .in_file(path)
+        })?,
+        (8, R::U8(v)) => v.into_iter().map(f32::from).collect(),
+        (8, R::I8(v)) => v.into_iter().map(f32::from).collect(),
+        (16, R::U16(v)) => v.into_iter().map(f32::from).collect(),
+        (16, R::I16(v)) => v.into_iter().map(f32::from).collect(),
+        (32, R::U32(v)) => v.into_iter().map(|x| x as f32).collect(),
+        (32, R::I32(v)) => v.into_iter().map(|x| x as f32).collect(),
+        (32, R::F32(v)) => v,
+        (64, R::F64(v)) => v.into_iter().map(|x| x as f32).collect(),
+        _ => return Err(refuse()),
+    };
+    if data.len() != w * h {
+        return Err(FormatError::TiffSampleCount {
+            page,
+            samples: data.len(),
+            width: w,
+            height: h,
+        }
+        .in_file(path));
+    }
+    Ok(data)
+}
+
+/// 1-bit rows (each padded to a whole byte, high bit first) as values 0 and 1; `None` when
+/// `packed` is too short.
+fn unpack_bits(packed: &[u8], w: usize, h: usize) -> Option<Vec<f32>> {
+    let row = w.div_ceil(8);
+    if packed.len() < row * h {
+        return None;
+    }
+    let mut out = Vec::with_capacity(w * h);
+    for r in packed.chunks_exact(row).take(h) {
+        out.extend((0..w).map(|i| f32::from((r[i / 8] >> (7 - i % 8)) & 1)));
+    }
+    Some(out)
 }
 
 /// Every slice of a stack must have the first one's size and bit depth.
@@ -280,7 +342,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("stack.tif");
         {
-            let f = File::create(&p).unwrap();
+            let f = std::fs::File::create(&p).unwrap();
             let mut enc = tiff::encoder::TiffEncoder::new(f).unwrap();
             for k in 0..3u16 {
                 let page: Vec<u16> = (0..12).map(|n| n * 100 + k).collect();

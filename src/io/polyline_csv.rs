@@ -92,7 +92,7 @@ pub fn parse_polyline_csv(text: &str, path: &Path) -> Result<Surface<2>> {
 
 /// Reads a polyline CSV file.
 pub fn read_polyline_csv(path: &Path) -> Result<Surface<2>> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = super::input::read_input_text(path)?;
     parse_polyline_csv(&text, path)
 }
 

@@ -2,7 +2,7 @@
 //! prescribed vertices for `ventrack warp`).
 
 use super::FormatError;
-use crate::{Error, Result};
+use crate::Result;
 use std::path::Path;
 
 /// A table of vertex positions read from CSV.
@@ -20,7 +20,7 @@ pub struct PointTable {
 /// row per vertex. Values may be NaN (they are parsed, so the caller can name the vertex);
 /// anything that is not a number is an error naming the file and the line.
 pub fn read_point_table(path: &Path) -> Result<PointTable> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = super::input::read_input_text(path)?;
     let mut lines = text
         .lines()
         .enumerate()

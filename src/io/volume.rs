@@ -30,7 +30,7 @@ use super::png_tiff::{read_image, read_stack, write_mask_png, write_png};
 use super::vti::{read_vti, write_vti};
 use super::FormatError;
 use crate::image::Volume;
-use crate::{Error, Result};
+use crate::Result;
 
 /// Options for [`read_volume`].
 #[derive(Debug, Clone, Default)]
@@ -55,12 +55,7 @@ pub fn read_volume(path: &Path, opts: &VolumeReadOptions) -> Result<Volume> {
         let files = folder_files(path)?;
         return read_files(path, &files, opts);
     }
-    if !path.exists() {
-        return Err(Error::io(
-            path,
-            std::io::Error::new(std::io::ErrorKind::NotFound, "no such file or folder"),
-        ));
-    }
+    super::input::input_len(path)?;
     match extension(path).as_str() {
         "png" | "tif" | "tiff" => read_image(path, opts),
         "nii" | "nii.gz" => read_nifti(path),
@@ -76,18 +71,17 @@ pub fn read_volume(path: &Path, opts: &VolumeReadOptions) -> Result<Volume> {
 
 /// The lower-case extension, with `nii.gz` kept whole.
 pub(super) fn extension(path: &Path) -> String {
+    // Lossy: a name that is not UTF-8 (`scan\xff.nii.gz`) still has its extension.
     let name = path
         .file_name()
-        .and_then(OsStr::to_str)
-        .unwrap_or_default()
-        .to_ascii_lowercase();
+        .map(|n| n.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
     if name.ends_with(".nii.gz") {
         return "nii.gz".into();
     }
     path.extension()
-        .and_then(OsStr::to_str)
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default()
-        .to_ascii_lowercase()
 }
 
 /// Whether `path` is a DICOM file: a `.dcm`, or a file without extension (as scanners often
@@ -137,7 +131,7 @@ pub(super) fn is_slice_name(path: &Path) -> bool {
 /// The files of a folder (not hidden), in natural order.
 fn folder_files(dir: &Path) -> Result<Vec<PathBuf>> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|e| Error::io(dir, e))?
+        .map_err(|e| super::input::unreadable(dir, &e))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| {
             p.is_file()
@@ -167,7 +161,7 @@ fn glob_files(pattern: &Path) -> Result<Vec<PathBuf>> {
         .unwrap_or_default()
         .to_string();
     let files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .map_err(|e| Error::io(&dir, e))?
+        .map_err(|e| super::input::unreadable(&dir, &e))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| {
             p.file_name()

@@ -256,7 +256,7 @@ fn encode_base64(raw: &[u8]) -> Vec<u8> {
 
 /// Reads a file into memory and parses it as VTK XML.
 pub(crate) fn read_xml(path: &Path) -> Result<XmlFile> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = super::input::read_input(path)?;
     xml::parse(&bytes).map_err(|m| Error::bad_file(path, m))
 }
 

@@ -44,6 +44,18 @@ pub enum TrackError {
         /// The value found, where the message shows it.
         found: Option<f64>,
     },
+    /// A scenario value out of its range: the field, the line it is on, the rule and the value.
+    #[error("{}{field} = {found}: must be {rule}", .line.map_or(String::new(), |l| format!("line {l}: ")))]
+    ScenarioValue {
+        /// The field, as `section.key` or `scans[i].key`.
+        field: String,
+        /// Its line in the file (from 1), when known.
+        line: Option<usize>,
+        /// The range, in words.
+        rule: String,
+        /// The value found.
+        found: String,
+    },
     /// Scans of one run with different sizes.
     #[error("size {found:?} differs from the first scan's {first:?}")]
     SizeDiffers {

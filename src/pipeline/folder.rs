@@ -48,7 +48,8 @@ impl OutputFolder {
             }
             .into());
         }
-        for sub in ["", "steps", "scans", "figures"] {
+        io::open_output_folder(out, opts.force, &["log.txt"])?;
+        for sub in ["steps", "scans", "figures"] {
             let d = out.join(sub);
             std::fs::create_dir_all(&d).map_err(|e| Error::io(&d, e))?;
         }

@@ -32,11 +32,72 @@ pub fn prepare(s: &Scenario) -> Result<Scans> {
         }
         volumes.push(v);
     }
+    check_output_location(s)?;
+    if let Some(first) = volumes.first() {
+        check_against_image(s, first)?;
+    }
     if volumes.first().is_some_and(Volume::is_2d) {
         Ok(Scans::D2(scans_of(s, volumes)?))
     } else {
         Ok(Scans::D3(scans_of(s, volumes)?))
     }
+}
+
+/// The output folder must not be, or hold, a scan or a truth mask (the scenario's own folder
+/// usually holds them).
+fn check_output_location(s: &Scenario) -> Result<()> {
+    let inputs: Vec<&std::path::Path> = s
+        .scans
+        .iter()
+        .flat_map(|e| std::iter::once(e.file.as_path()).chain(e.truth.as_deref()))
+        .collect();
+    io::check_output_folder(&s.output, &inputs)
+}
+
+/// Bytes a mesh vertex costs with its cells, matrices and quality tables (a bound used only
+/// to refuse sizes that cannot fit the budget).
+const BYTES_PER_MESH_VERTEX: u128 = 1024;
+
+/// The values that the image bounds: filter sizes, loop vertices (2D) and the mesh size.
+fn check_against_image(s: &Scenario, image: &Volume) -> Result<()> {
+    let dims = image.dims;
+    let largest = dims.iter().copied().max().unwrap_or(1);
+    for (i, e) in s.scans.iter().enumerate() {
+        if let Some(k) = e.filter.filter(|&k| k > largest) {
+            let rule = format!(
+                "not larger than the image ({}x{}x{})",
+                dims[0], dims[1], dims[2]
+            );
+            return Err(s.refuse(&format!("scans[{i}].filter"), rule, k));
+        }
+    }
+    if image.is_2d() {
+        let most = 4 * (dims[0] + dims[1]);
+        let b = &s.boundary;
+        for (field, n) in [
+            ("boundary.vertices", b.vertices),
+            ("boundary.brain_vertices", b.brain_vertices),
+        ] {
+            if n > most {
+                let rule = format!("at most {most}, 4 x (width + height) of the image");
+                return Err(s.refuse(field, rule, n));
+            }
+        }
+    }
+    if let Some(h) = s.mesh.size {
+        let vertices = (0..3)
+            .filter(|&a| dims[a] > 1)
+            .map(|a| dims[a] as f64 * image.spacing[a] / h + 1.0)
+            .product::<f64>();
+        let bytes = vertices * BYTES_PER_MESH_VERTEX as f64;
+        if !(bytes <= crate::budget::max_memory() as f64) {
+            let rule = format!(
+                "large enough for the memory budget (--max-memory): about {vertices:.3e} mesh vertices on this image"
+            );
+            return Err(s.refuse("mesh.size", rule, h));
+        }
+    }
+    Ok(())
 }
 
 fn read_options(entry: &ScanEntry) -> ReadOptions {

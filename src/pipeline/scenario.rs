@@ -9,6 +9,9 @@ use crate::{Error, Result};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
+mod check;
+pub(crate) use check::Lines;
+
 /// A scenario file. Paths inside are relative to the file's folder.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -37,6 +40,18 @@ pub struct Scenario {
     /// Mesh quality improvement after each step.
     #[serde(default)]
     pub improve: ImproveOptions,
+    /// The file and the line of each field, for the checks that need the images.
+    #[serde(skip)]
+    pub(crate) origin: Origin,
+}
+
+/// Where a scenario came from: its file and the line of each field given.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Origin {
+    /// The scenario file.
+    pub(crate) path: PathBuf,
+    /// The line of each field.
+    pub(crate) lines: Lines,
 }
 
 /// One scan: an image, stack, NIfTI volume or DICOM folder at a time after treatment.
@@ -80,19 +95,24 @@ fn one() -> usize {
 }
 
 impl Scenario {
-    /// Parses a scenario; unknown fields and bad values are errors that name the line.
+    /// Parses a scenario; unknown fields and values out of range are errors that name the
+    /// field and its line.
     pub fn parse(text: &str, path: &Path) -> Result<Self> {
-        let s: Scenario = toml::from_str(text).map_err(|e| Error::bad_file(path, e.to_string()))?;
+        let mut s: Scenario =
+            toml::from_str(text).map_err(|e| Error::bad_file(path, e.to_string()))?;
+        s.origin = Origin {
+            path: path.to_path_buf(),
+            lines: Lines::of(text),
+        };
         s.check().map_err(|e| Error::from(e).in_file(path))?;
         Ok(s)
     }
 
     /// Reads a scenario file and makes its paths absolute (relative to the file's folder).
     pub fn load(path: &Path) -> Result<Self> {
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-        let text = String::from_utf8(bytes)
-            .map_err(|_| TrackError::NotText)
-            .map_err(|e| Error::from(e).in_file(path))?;
+        let bytes = crate::io::read_input(path)?;
+        let text =
+            String::from_utf8(bytes).map_err(|_| Error::from(TrackError::NotText).in_file(path))?;
         let mut s = Self::parse(&text, path)?;
         let base = path.parent().unwrap_or(Path::new("."));
         s.output = base.join(&s.output);
@@ -117,70 +137,28 @@ impl Scenario {
     }
 
     fn check(&self) -> std::result::Result<(), TrackError> {
+        let lines = &self.origin.lines;
         if self.output.as_os_str().is_empty() {
-            return Err(TrackError::EmptyOutput);
+            let rule = "a folder (empty, it would write into the scenario's own folder)";
+            return Err(lines.refuse("output", rule, "\"\""));
         }
         if self.scans.len() < 2 {
             return Err(TrackError::TooFewScans {
                 found: self.scans.len(),
             });
         }
-        for w in self.scans.windows(2) {
-            if w[1].time.is_nan() || w[1].time <= w[0].time {
-                return Err(TrackError::TimesNotIncreasing {
-                    before: w[0].time,
-                    after: w[1].time,
-                });
-            }
-        }
-        let zero = |s: &ScanEntry, field| TrackError::ZeroCount {
-            scan: s.file.display().to_string(),
-            field,
-        };
-        if let Some(s) = self.scans.iter().find(|s| s.filter == Some(0)) {
-            return Err(zero(s, "filter size"));
-        }
-        if let Some(s) = self.scans.iter().find(|s| s.keep == 0) {
-            return Err(zero(s, "keep"));
-        }
-        self.check_ranges()
+        check::check(self, lines)
     }
 
-    fn check_ranges(&self) -> std::result::Result<(), TrackError> {
-        let out = |field, rule, found| TrackError::OutOfRange { field, rule, found };
-        let (b, m) = (&self.boundary, &self.mesh);
-        let checks = [
-            (
-                m.size.is_some_and(|h| !(h.is_finite() && h > 0.0)),
-                out("mesh.size", "positive", m.size),
-            ),
-            (
-                m.grade.is_some_and(|g| !(g.is_finite() && g >= 0.0)),
-                out("mesh.grade", "at least 0", m.grade),
-            ),
-            (
-                b.max_spacing_ratio.is_nan() || b.max_spacing_ratio < 1.0,
-                out("boundary.max_spacing_ratio", "at least 1", None),
-            ),
-            (
-                b.tolerance.is_nan() || b.tolerance <= 0.0,
-                out("boundary.tolerance", "positive", None),
-            ),
-            (self.warp.steps == 0, out("warp.steps", "at least 1", None)),
-            (b.vertices < 3, out("boundary.vertices", "at least 3", None)),
-            (
-                !(m.min_angle > 0.0 && m.min_angle <= 34.0),
-                out("mesh.min_angle", "in (0, 34] degrees", Some(m.min_angle)),
-            ),
-            (
-                self.improve.tol.is_nan() || self.improve.tol <= 0.0,
-                out("improve.tol", "positive", None),
-            ),
-        ];
-        match checks.into_iter().find(|c| c.0) {
-            Some((_, e)) => Err(e),
-            None => Ok(()),
-        }
+    /// The refusal of `field`'s value `found`, which breaks `rule`, naming its line and the
+    /// scenario file (for the checks made once the images are read).
+    pub(crate) fn refuse(
+        &self,
+        field: &str,
+        rule: impl Into<String>,
+        found: impl std::fmt::Display,
+    ) -> Error {
+        Error::from(self.origin.lines.refuse(field, rule, found)).in_file(&self.origin.path)
     }
 }
 
