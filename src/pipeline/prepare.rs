@@ -90,7 +90,7 @@ fn check_against_image(s: &Scenario, image: &Volume) -> Result<()> {
             .map(|a| dims[a] as f64 * image.spacing[a] / h + 1.0)
             .product::<f64>();
         let bytes = vertices * BYTES_PER_MESH_VERTEX as f64;
-        if !(bytes <= crate::budget::max_memory() as f64) {
+        if bytes.is_nan() || bytes > crate::budget::max_memory() as f64 {
             let rule = format!(
                 "large enough for the memory budget (--max-memory): about {vertices:.3e} mesh vertices on this image"
             );
