@@ -11,10 +11,11 @@ use crate::{budget, Error, Result};
 
 /// The input's I/O error as bad input: the file and the system's reason.
 pub(crate) fn unreadable(path: &Path, e: &std::io::Error) -> Error {
-    FormatError::Unreadable {
-        reason: e.to_string(),
-    }
-    .in_file(path)
+    let reason = match e.kind() {
+        std::io::ErrorKind::NotFound => "no such file or folder".to_string(),
+        _ => e.to_string(),
+    };
+    FormatError::Unreadable { reason }.in_file(path)
 }
 
 /// The size of the input file `path`, refusing a folder or anything else that is not a file.
