@@ -72,6 +72,9 @@ pub enum Error {
     /// Cohorts: BIDS datasets and their subjects.
     #[error(transparent)]
     Bids(#[from] crate::bids::BidsError),
+    /// A size from the input beyond the memory budget (`--max-memory`).
+    #[error(transparent)]
+    Budget(#[from] crate::budget::BudgetError),
 }
 
 impl Error {
@@ -91,6 +94,7 @@ impl Error {
             Error::Format(e) => e.exit_code(),
             Error::Track(e) => e.exit_code(),
             Error::Bids(e) => e.exit_code(),
+            Error::Budget(e) => e.exit_code(),
         }
     }
 

@@ -28,6 +28,7 @@
 pub mod adapt;
 pub mod bids;
 pub mod boundary;
+pub mod budget;
 pub mod cli;
 pub mod error;
 pub mod geometry;
