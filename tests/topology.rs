@@ -377,3 +377,26 @@ fn bad_input_at_a_later_time_keeps_the_times_before() {
         assert!(rec.failure.is_some());
     }
 }
+
+#[test]
+fn a_part_that_appears_away_from_every_earlier_one() {
+    // The ventricle of the second scan does not overlap the first's: the evolution cannot
+    // reach it (its front vanishes first), so the level set is the scan's own; one part
+    // vanished and one appeared, and the run remeshes.
+    let s = scans::<2>(vec![
+        head(64, 1, |x, y, z| disc(x, y, z, -10.0, 6.0)),
+        head(64, 1, |x, y, z| disc(x, y, z, 14.0, 6.0)),
+    ]);
+    let (t, sink) = run(&s, &config(Topology::Adapt));
+    assert_eq!(t.generations, vec![0, 1]);
+    let c = &t.record.times[1].components;
+    assert_eq!(c.len(), 1);
+    assert!(c[0].parents.is_empty() && c[0].id == 2, "{c:?}");
+    let notes = &sink.memory.notes;
+    assert!(notes
+        .iter()
+        .any(|n| n.contains("vanished") && n.contains("appeared")));
+    assert!(notes
+        .iter()
+        .any(|n| n.contains("the level set is this scan's segmentation")));
+}

@@ -522,29 +522,14 @@ pub fn split_by_seeds(
             heap.push(Queued(dist[p], heap.len(), p));
         }
     }
-    let offsets = conn.offsets(mask.is_2d());
-    // The flood from the seeds, highest distance first; the pass point of each component is
-    // the highest place where two parts meet.
-    let mut pass: Vec<Option<(f64, usize)>> = vec![None; comps.sizes.len() + 1];
-    let mut arrived = heap.len();
-    while let Some(Queued(d, _, p)) = heap.pop() {
-        for q in neighbours(mask.dims, p, &offsets) {
-            if comps.labels[q] == 0 {
-                continue;
-            }
-            if label[q] == 0 {
-                label[q] = label[p];
-                arrived += 1;
-                heap.push(Queued(dist[q], arrived, q));
-            } else if label[q] != label[p] {
-                let c = comps.labels[p] as usize;
-                let level = d.min(dist[q]);
-                if pass[c].is_none_or(|(best, _)| level > best) {
-                    pass[c] = Some((level, p));
-                }
-            }
-        }
-    }
+    let pass = flood(
+        mask.dims,
+        &comps,
+        &dist,
+        conn.offsets(mask.is_2d()),
+        &mut label,
+        heap,
+    );
     let is_seed: Vec<bool> = {
         let mut v = vec![false; mask.len()];
         seeds
@@ -564,9 +549,7 @@ pub fn split_by_seeds(
     }
     let out = mask.with_data(label.iter().map(|&l| f32::from(u8::from(l != 0))).collect());
     // Fragments the cut left without a seed are not ventricles.
-    let parts = components(&out, conn);
-    let kept: Vec<[usize; 3]> = seeds.to_vec();
-    let out = select_seeded(&out, &parts, &kept)?;
+    let out = select_seeded(&out, &components(&out, conn), seeds)?;
     let splits = (1..by_comp.len())
         .filter(|&c| by_comp[c].len() > 1)
         .map(|c| {
@@ -580,6 +563,40 @@ pub fn split_by_seeds(
         })
         .collect();
     Ok((out, splits))
+}
+
+/// The seeded watershed: floods `label` from the queued seeds within their components,
+/// highest distance first. Returns per component the pass point, the highest place where two
+/// parts met (distance, voxel).
+fn flood(
+    dims: [usize; 3],
+    comps: &Components,
+    dist: &[f64],
+    offsets: Vec<[isize; 3]>,
+    label: &mut [u32],
+    mut heap: std::collections::BinaryHeap<Queued>,
+) -> Vec<Option<(f64, usize)>> {
+    let mut pass: Vec<Option<(f64, usize)>> = vec![None; comps.sizes.len() + 1];
+    let mut arrived = heap.len();
+    while let Some(Queued(d, _, p)) = heap.pop() {
+        for q in neighbours(dims, p, &offsets) {
+            if comps.labels[q] == 0 {
+                continue;
+            }
+            if label[q] == 0 {
+                label[q] = label[p];
+                arrived += 1;
+                heap.push(Queued(dist[q], arrived, q));
+            } else if label[q] != label[p] {
+                let c = comps.labels[p] as usize;
+                let level = d.min(dist[q]);
+                if pass[c].is_none_or(|(best, _)| level > best) {
+                    pass[c] = Some((level, p));
+                }
+            }
+        }
+    }
+    pass
 }
 
 /// The components of `out` that hold several parts (each at least 2% of the component, and 4

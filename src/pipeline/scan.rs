@@ -174,8 +174,19 @@ fn segment_one<const D: usize>(
     let seg_phi = levelset::signed_distance(&ventricles).ok_or(TrackError::EmptySegmentation)?;
     let psi = levelset::signed_distance(&outer).ok_or(TrackError::EmptyOuter)?;
     let (phi, evolution) = match (config.boundary.method, before.last()) {
+        // A part that appears away from every earlier one cannot be reached by the evolution
+        // (the front vanishes first): the level set is then this scan's own.
         (BoundaryMethod::LevelSet, Some(prev)) if !preserve => {
-            evolve(scan, t, prev, &seg_phi, config, sink)?
+            match evolve(scan, t, prev, &seg_phi, config, sink) {
+                Ok(r) => r,
+                Err(Error::LevelSet(e)) => {
+                    sink.note(&format!(
+                        "time {t}: {e}; the level set is this scan's segmentation"
+                    ));
+                    (seg_phi, None)
+                }
+                Err(e) => return Err(e),
+            }
         }
         _ => (seg_phi, None),
     };
