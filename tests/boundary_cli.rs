@@ -49,15 +49,18 @@ fn three_times_same_count_and_order() {
     let out = dir.path().join("out");
     let mut args = vec!["boundary"];
     args.extend(inputs.iter().map(|p| s(p)));
-    args.extend(["--vertices", "100", "--out", s(&out)]);
+    args.extend(["--vertex-spacing", "1.37", "--out", s(&out)]);
     let (code, stdout, stderr) = ventrack(&args);
     assert_eq!(code, 0, "{stderr}");
     assert!(stdout.contains("evolution"), "{stdout}");
     let b: Vec<Vec<Vec<f64>>> = (0..3)
         .map(|t| read_csv(&out.join(format!("boundary_{t:03}.csv"))))
         .collect();
+    // The ellipse's perimeter (about 137) over the spacing: about 100 vertices at every time.
+    let n = b[0].len();
+    assert!((95..=105).contains(&n), "{n}");
     for (t, rows) in b.iter().enumerate() {
-        assert_eq!(rows.len(), 100);
+        assert_eq!(rows.len(), n);
         let (cx, cy, rx, ry) = shapes[t];
         for (i, r) in rows.iter().enumerate() {
             assert_eq!(r[0] as usize, i);
@@ -79,14 +82,14 @@ fn three_times_same_count_and_order() {
         assert!(area > 0.0, "{area}");
     }
     let mv = read_csv(&out.join("movement_000_001.csv"));
-    assert_eq!(mv.len(), 100);
+    assert_eq!(mv.len(), n);
     for (i, r) in mv.iter().enumerate() {
         let d = ((b[1][i][1] - b[0][i][1]).powi(2) + (b[1][i][2] - b[0][i][2]).powi(2)).sqrt();
         assert!((r[3] - d).abs() < 1e-9);
         assert!(d < 5.0, "vertex {i} moved {d}");
     }
     let vtp = std::fs::read_to_string(out.join("boundary_002.vtp")).unwrap();
-    assert!(vtp.contains("NumberOfLines=\"100\""));
+    assert!(vtp.contains(&format!("NumberOfLines=\"{n}\"")));
 }
 
 #[test]

@@ -32,7 +32,7 @@ def scans():
 
 
 CONFIG = {
-    "boundary": {"method": "traced", "vertices": 100, "brain_vertices": 200, "track_brain": False},
+    "boundary": {"method": "traced", "track_brain": False},
     "mesh": {"min_angle": 30, "grade": 0.3},
     "warp": {"schedule": "one-step"},
     "improve": {"method": "all"},

@@ -2,42 +2,56 @@
 //! (the resampled polylines in 2D, a mesh's boundary vertices in 3D) is carried from one time's
 //! zero level set to the next, so that point `i` at one time is point `i` at the next.
 //!
-//! Each point moves along the gradient of the target's level set (ideally a signed distance,
-//! ventrack sign) by Newton steps on its multilinear interpolant, `x <- x - phi grad / |grad|^2`,
-//! which lands it on the target's zero level set; then a tangential relaxation (each point moves
-//! toward the midpoint of its neighbours in 2D, which evens the spacing, and in 3D toward the mean
-//! of its neighbours plus its offset from them at the start, which restores the start's spacing
-//! pattern; without the normal part of the move, projected again; a move that would fold a facet,
-//! or in 3D push an edge out of the spacing bound, is refused), so the points stay on the level
-//! set. Finally the result is checked:
-//! every point within `tolerance` voxels of the zero level set, no fold-over (2D: every polyline
+//! The points follow the motion of the front ([`follow`]): the path from one time to the next is
+//! a list of checkpoint level sets (signed distances; the constant-speed evolution's
+//! re-initialisations, ending at the next time's level set), and between two checkpoints the
+//! front is their blend, `(1 - s) phi_a + s phi_b`, taken in substeps that move it at most
+//! [`CarryParams::step`] voxels at any point. At every substep each point is projected on the
+//! current front by Newton steps on the multilinear interpolant, `x <- x - phi grad / |grad|^2`
+//! (a move along the normal), then redistributed along the front: it moves tangentially toward
+//! the area-weighted centroid of its facets (arc length in 2D, area in 3D) plus its offset from
+//! that centroid at the start, scaled with the local size, so even spacing stays even, a
+//! boundary carried onto itself does not move, and a move that folds a facet (or in 3D pushes an
+//! edge out of the spacing bound) is refused. [`carry`] is the one-jump case: a single
+//! checkpoint, no start level set.
+//!
+//! At every checkpoint the carried points are checked against the checkpoint's zero set by their
+//! true distance to it ([`crate::levelset::ZeroSet`]; a point the projection left further than
+//! half the tolerance is moved onto its nearest point), and for fold-over (2D: every polyline
 //! simple, no two crossing, each with the orientation it had; 3D: every triangle keeps the side
-//! its normal faced, and the enclosed volume its sign), and the extremes of the relative spacing (edge
-//! length over the mean) within `max_spacing_ratio` of the start's. A failed check is a
-//! [`BoundaryError`] with exit code 1; a target with another number of boundary components is
-//! [`BoundaryError::ComponentCount`], exit code 2 (bad input). In 3D the level set is interpolated piecewise linearly on the Kuhn
-//! tetrahedra, the interpolant whose zero set `marching_tetrahedra` extracts, so a contour is
-//! already on it.
+//! its normal faced at the previous checkpoint, and the enclosed volume its sign). At the end
+//! the extremes of the relative spacing (edge length over the mean) must be within
+//! `max_spacing_ratio` of the start's. A failed check is a [`BoundaryError`] with exit code 1
+//! that names the vertex and its distance where it applies; a target with another number of
+//! boundary components is [`BoundaryError::ComponentCount`], exit code 2 (bad input). In 3D the
+//! level set is interpolated piecewise linearly on the Kuhn tetrahedra, the interpolant whose
+//! zero set `marching_tetrahedra` extracts, so a contour is already on it.
 
 use super::BoundaryError;
 use crate::error::Error;
 use crate::geometry::{Dim, Dimension, FacetShape, Mesh, Point, Surface};
 use crate::image::Volume;
-use crate::levelset::{sample, Contour, GridMap};
+use crate::levelset::{sample, Contour, GridMap, ZeroSet};
 use crate::Result;
 
-/// Parameters of [`carry`].
+/// Parameters of [`carry`] and [`follow`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CarryParams {
     /// Newton steps at most per projection.
     pub newton_iter: usize,
     /// Largest accepted distance to the target's zero level set, in voxels (of the smallest
-    /// spacing), measured as `|phi| / |grad phi|` of the interpolant.
+    /// spacing): the true distance to its contour.
     pub tolerance: f64,
-    /// Relaxation sweeps (0: none).
+    /// Relaxation sweeps at the last checkpoint (0: none).
     pub relax_iter: usize,
-    /// Fraction of the move toward the neighbours' mean taken per sweep.
+    /// Relaxation sweeps after every substep.
+    pub relax_per_step: usize,
+    /// Fraction of the move toward the redistribution target taken per sweep.
     pub relax: f64,
+    /// Largest move of the front per substep, in voxels.
+    pub step: f64,
+    /// Most substeps between two checkpoints.
+    pub max_substeps: usize,
     /// Bound on the change of the extremes of the relative spacing (edge length over mean edge
     /// length): the carried boundary's longest relative edge at most this factor times the
     /// start's, its shortest at least the start's over this factor.
@@ -50,7 +64,10 @@ impl Default for CarryParams {
             newton_iter: 50,
             tolerance: 0.1,
             relax_iter: 100,
+            relax_per_step: 3,
             relax: 0.5,
+            step: 0.5,
+            max_substeps: 64,
             max_spacing_ratio: 2.0,
         }
     }
@@ -61,6 +78,10 @@ impl Default for CarryParams {
 pub struct Carried<const D: usize> {
     /// The same facets as the input, with the moved points.
     pub surface: Surface<D>,
+    /// The carried points at every checkpoint of the path, in order, the last being
+    /// `surface.points` (same count and order as the input): the intermediate targets of a warp
+    /// that follows the motion.
+    pub checkpoints: Vec<Vec<Point<D>>>,
     /// Distance each point moved (world units): the paper's per-vertex movement.
     pub movement: Vec<f64>,
     /// Largest distance of a point to the target's zero level set, in voxels.
@@ -70,20 +91,55 @@ pub struct Carried<const D: usize> {
     pub spacing_ratio: f64,
 }
 
-/// Newton projection of `x` onto the zero level set of the interpolant of `phi`; returns the
-/// point and its residual distance `|phi| / |grad phi|` (world units).
+/// The front at one substep: the blend `(1 - s) from + s to` of two level sets on one grid.
+#[derive(Clone, Copy)]
+struct Front<'a> {
+    from: &'a Volume,
+    to: &'a Volume,
+    s: f64,
+}
+
+impl<'a> Front<'a> {
+    /// The front `phi` itself.
+    fn at(phi: &'a Volume) -> Self {
+        Front {
+            from: phi,
+            to: phi,
+            s: 1.0,
+        }
+    }
+
+    /// The blended value and world gradient at `x`.
+    fn sample<const D: usize>(&self, map: &GridMap<D>, x: &Point<D>) -> (f64, Point<D>)
+    where
+        Dim<D>: Dimension<D>,
+    {
+        let (b, gb) = sample(self.to, map, x);
+        if self.s >= 1.0 || std::ptr::eq(self.from, self.to) {
+            return (b, gb);
+        }
+        let (a, ga) = sample(self.from, map, x);
+        (a + (b - a) * self.s, ga + (gb - ga) * self.s)
+    }
+}
+
+/// Newton projection of `x` onto the zero level set of `front`, moving at most `travel` (world
+/// units) in all; returns the point and its residual `|phi| / |grad phi|` (world units). The
+/// bound keeps a point where a thin part of the front vanishes for a moment (a blend of two
+/// level sets closes a one-voxel gap half way) from jumping to another part of the front.
 fn project<const D: usize>(
-    phi: &Volume,
+    front: &Front,
     map: &GridMap<D>,
     mut x: Point<D>,
-    iters: usize,
+    (iters, travel): (usize, f64),
     h: f64,
 ) -> (Point<D>, f64)
 where
     Dim<D>: Dimension<D>,
 {
+    let x0 = x;
     for _ in 0..iters {
-        let (v, g) = sample(phi, map, &x);
+        let (v, g) = front.sample(map, &x);
         let g2 = g.norm_squared();
         if g2 < 1e-24 || v.abs() / g2.sqrt() < 1e-4 * h {
             break;
@@ -99,7 +155,7 @@ where
         // can land on a flat patch where the gradient vanishes.
         let mut moved = false;
         for _ in 0..30 {
-            let (vn, gn) = sample(phi, map, &(x + step));
+            let (vn, gn) = front.sample(map, &(x + step));
             if vn.abs() < v.abs() && (gn.norm_squared() > 1e-24 || vn.abs() < 1e-4 * h) {
                 x += step;
                 moved = true;
@@ -110,13 +166,15 @@ where
         if !moved {
             break;
         }
+        let off = (x - x0).norm();
+        if off > travel {
+            x = x0 + (x - x0) * (travel / off);
+            break;
+        }
     }
-    let (v, g) = sample(phi, map, &x);
-    // On a saddle of the interpolant the gradient vanishes; |phi| of a distance function is
-    // then the distance, and 0 means the point is on the level set.
+    let (v, g) = front.sample(map, &x);
     (x, v.abs() / g.norm().max(1e-3))
 }
-
 /// Neighbour lists of the surface's points (along facets).
 fn neighbours<const D: usize>(s: &Surface<D>) -> Vec<Vec<u32>> {
     let mut nb = vec![Vec::new(); s.points.len()];
@@ -211,6 +269,12 @@ fn segments_meet(a: &Point<2>, b: &Point<2>, c: &Point<2>, d: &Point<2>) -> bool
 /// Whether the segments of a 2D surface are pairwise disjoint except for neighbours sharing a
 /// vertex: every polyline simple and no two crossing.
 pub fn is_simple(s: &Surface<2>) -> bool {
+    first_crossing(s).is_none()
+}
+
+/// The first two segments (facet indices) of a 2D surface that meet other than as neighbours
+/// sharing a vertex, if any (see [`is_simple`]).
+pub fn first_crossing(s: &Surface<2>) -> Option<(usize, usize)> {
     let segs: Vec<[u32; 2]> = s.facets.chunks_exact(2).map(|f| [f[0], f[1]]).collect();
     let p = &s.points;
     // Sort by the left end so only overlapping x ranges are compared.
@@ -233,18 +297,18 @@ pub fn is_simple(s: &Surface<2>) -> bool {
                 let oj = if sj[0] == shared { sj[1] } else { sj[0] };
                 let (c, a, b) = (&p[shared as usize], &p[oi as usize], &p[oj as usize]);
                 if orient2(c, a, b) == 0.0 && (a - c).dot(&(b - c)) > 0.0 {
-                    return false;
+                    return Some((i, j));
                 }
                 continue;
             }
             let (a, b) = (&p[si[0] as usize], &p[si[1] as usize]);
             let (c, d) = (&p[sj[0] as usize], &p[sj[1] as usize]);
             if segments_meet(a, b, c, d) {
-                return false;
+                return Some((i, j));
             }
         }
     }
-    true
+    None
 }
 
 /// Signed area of each loop of a 2D surface (in the order of [`Surface::loops`]), or `None` if
@@ -266,10 +330,6 @@ fn loop_areas(s: &Surface<2>) -> Option<Vec<f64>> {
 
 /// What the carry does differently for polylines (2D) and triangle surfaces (3D).
 struct Policy {
-    /// The relaxation restores each point's start offset from its neighbours' mean (3D: keeps
-    /// the start's spacing pattern and a mesh boundary's grading) instead of moving it to the
-    /// mean (2D: evens the spacing along the polyline).
-    keep_offsets: bool,
     /// The relaxation refuses moves that take an edge out of the spacing bounds. In 2D the final
     /// fold check is global (simplicity), and untangling points the projection swapped needs
     /// moves through short edges: only folds are guarded there.
@@ -282,12 +342,10 @@ impl Policy {
     fn of(shape: FacetShape) -> Self {
         match shape {
             FacetShape::Segment => Policy {
-                keep_offsets: false,
                 guard_spacing: false,
                 improve_triangles: false,
             },
             FacetShape::Triangle => Policy {
-                keep_offsets: true,
                 guard_spacing: true,
                 improve_triangles: true,
             },
@@ -295,10 +353,9 @@ impl Policy {
     }
 }
 
-/// One carry of `from` onto the zero level set of `target`: what every step needs.
+/// One carry of `from` along a path of fronts: what every step needs.
 struct Carry<'a, const D: usize> {
     from: &'a Surface<D>,
-    target: &'a Volume,
     map: GridMap<D>,
     /// The smallest voxel spacing: the unit of the tolerances.
     h: f64,
@@ -306,29 +363,50 @@ struct Carry<'a, const D: usize> {
     policy: Policy,
     /// Neighbours of each point along facets.
     nb: Vec<Vec<u32>>,
-    /// Facets around each point, for the fold guards.
+    /// Facets around each point, for the fold guards and the redistribution.
     around: Vec<Vec<usize>>,
     /// The surface's edges, each once, for the spacing.
     edges: Vec<(u32, u32)>,
+    /// Each point's offset from the area-weighted centroid of its facets at the start, and the
+    /// measure of those facets: what the redistribution restores.
+    offset: Vec<(Point<D>, f64)>,
+    /// The points at the last accepted checkpoint: a facet folds when its normal turns from
+    /// the way it faced there.
+    reference: Vec<Point<D>>,
+    /// The longest move of one projection (world units): unbounded for a jump, a few voxels
+    /// when following a path in substeps.
+    travel: f64,
 }
 
 impl<'a, const D: usize> Carry<'a, D>
 where
     Dim<D>: Dimension<D> + Contour<D>,
 {
-    /// Checks the target (a grid of dimension `D` with an inside, with as many boundary
-    /// components as `from`) and prepares the carry.
-    fn new(from: &'a Surface<D>, target: &'a Volume, params: &'a CarryParams) -> Result<Self> {
+    /// Checks the path (grids of dimension `D` on one grid, the last with an inside and as many
+    /// boundary components as `from`) and prepares the carry; returns the last front's zero set.
+    fn new(
+        from: &'a Surface<D>,
+        path: &[&Volume],
+        params: &'a CarryParams,
+    ) -> Result<(Self, ZeroSet<D>)> {
+        let target = *path.last().ok_or(BoundaryError::EmptyPath)?;
         let map = GridMap::<D>::of(target).ok_or(BoundaryError::TargetNotAGrid {
             dims: target.dims,
             dim: D,
         })?;
+        if let Some(v) = path.iter().find(|v| v.dims != target.dims) {
+            return Err(BoundaryError::PathGridsDiffer {
+                found: v.dims,
+                target: target.dims,
+            }
+            .into());
+        }
         if !target.data.iter().any(|&v| v < 0.0) {
             return Err(BoundaryError::EmptyTarget.into());
         }
         let h = crate::levelset::min_spacing(target);
-        let target_boundary = crate::levelset::contour::<D>(target, 0.0)?;
-        let (nt, nf) = (target_boundary.components().1, from.components().1);
+        let zero = ZeroSet::<D>::of(target)?;
+        let (nt, nf) = (zero.surface.components().1, from.components().1);
         if nt != nf {
             return Err(BoundaryError::ComponentCount {
                 from: nf,
@@ -342,9 +420,8 @@ where
                 around[v as usize].push(fi);
             }
         }
-        Ok(Carry {
+        let mut c = Carry {
             from,
-            target,
             map,
             h,
             params,
@@ -352,17 +429,62 @@ where
             nb: neighbours(from),
             around,
             edges: edges(from),
-        })
+            offset: Vec::new(),
+            reference: from.points.clone(),
+            travel: f64::INFINITY,
+        };
+        c.offset = (0..from.points.len())
+            .map(|i| {
+                let (m, w) = c.centroid(&from.points, i);
+                (from.points[i] - m, w)
+            })
+            .collect();
+        Ok((c, zero))
     }
 
-    /// `x` projected onto the target's zero level set.
-    fn project(&self, x: Point<D>) -> Point<D> {
-        project(self.target, &self.map, x, self.params.newton_iter, self.h).0
+    /// The area-weighted centroid of the facets around point `i` (arc length in 2D) and their
+    /// measure.
+    fn centroid(&self, x: &[Point<D>], i: usize) -> (Point<D>, f64) {
+        let (mut c, mut w) = (Point::<D>::zeros(), 0.0);
+        for &fi in &self.around[i] {
+            let f = self.facet(fi);
+            let a = <Dim<D>>::facet_normal(x, f).norm();
+            let m = f
+                .iter()
+                .fold(Point::<D>::zeros(), |s, &v| s + x[v as usize])
+                / D as f64;
+            c += m * a;
+            w += a;
+        }
+        if w > 0.0 {
+            (c / w, w)
+        } else {
+            (x[i], 0.0)
+        }
     }
 
-    /// The move `d` at `x` without its part along the target's normal there.
-    fn tangential(&self, x: &Point<D>, mut d: Point<D>) -> Point<D> {
-        let (_, g) = sample(self.target, &self.map, x);
+    /// Where the redistribution moves point `i`: the centroid of its facets plus its start
+    /// offset from it, scaled with the local size of the facets.
+    fn redistributed(&self, x: &[Point<D>], i: usize) -> Point<D> {
+        let (m, w) = self.centroid(x, i);
+        let (o, w0) = self.offset[i];
+        let scale = if w0 > 0.0 {
+            (w / w0).powf(1.0 / (D as f64 - 1.0))
+        } else {
+            1.0
+        };
+        m + o * scale
+    }
+
+    /// `x` projected onto `front`.
+    fn project(&self, front: &Front, x: Point<D>) -> Point<D> {
+        let it = (self.params.newton_iter, self.travel);
+        project(front, &self.map, x, it, self.h).0
+    }
+
+    /// The move `d` at `x` without its part along the front's normal there.
+    fn tangential(&self, front: &Front, x: &Point<D>, mut d: Point<D>) -> Point<D> {
+        let (_, g) = front.sample(&self.map, x);
         let gn = g.norm();
         if gn > 1e-12 {
             let nrm = g / gn;
@@ -377,10 +499,10 @@ where
     }
 
     /// Whether facet `fi` at the points `x` has not folded over: its normal still faces the way
-    /// it did.
+    /// it did at the last checkpoint.
     fn facet_ok(&self, x: &[Point<D>], fi: usize) -> bool {
         let f = self.facet(fi);
-        let n_old = <Dim<D>>::facet_normal(&self.from.points, f);
+        let n_old = <Dim<D>>::facet_normal(&self.reference, f);
         <Dim<D>>::facet_normal(x, f).dot(&n_old) > 1e-3 * n_old.norm_squared()
     }
 
@@ -392,68 +514,50 @@ where
             .count()
     }
 
-    /// The tangential relaxation: each point moves toward its neighbours' mean (see
-    /// [`Policy::keep_offsets`]) along the target, projected again; a move that folds more
-    /// facets around the point, or (where guarded) takes an edge there further out of the
-    /// spacing bounds, is refused. The relaxation must not create what the final checks refuse,
-    /// but may undo a fold the projection made where points converge.
-    fn relax(&self, x: &mut [Point<D>]) {
+    /// How far the edges at point `i` are out of the spacing bounds (guarded policy only).
+    fn spacing_badness(&self, x: &[Point<D>], i: usize, bounds: (f64, f64, f64)) -> f64 {
+        if !self.policy.guard_spacing {
+            return 0.0;
+        }
+        let (lo, hi, mean) = bounds;
+        self.nb[i]
+            .iter()
+            .map(|&j| {
+                let l = (x[i] - x[j as usize]).norm() / mean;
+                (lo / l - 1.0).max(l / hi - 1.0).max(0.0)
+            })
+            .sum()
+    }
+
+    /// `sweeps` of the tangential redistribution on `front`: each point moves part of the way to
+    /// [`Carry::redistributed`] along the front, projected again; a move that folds more facets
+    /// around the point, or (where guarded) takes an edge there further out of the spacing
+    /// bounds, is refused. It may undo a fold the projection made where points converge.
+    fn relax(&self, front: &Front, x: &mut [Point<D>], sweeps: usize) {
         let from = &self.from.points;
-        // The start's relative spacing extremes, which the relaxation keeps (with a margin)
-        // within the bound the final check applies.
         let m_start = mean_length(&self.edges, from);
         let (lo_start, hi_start) = spacing_extremes(&self.edges, from, m_start);
         let r_guard = 0.9 * self.params.max_spacing_ratio;
-        for _ in 0..self.params.relax_iter {
+        for _ in 0..sweeps {
             let prev = x.to_vec();
-            let m_cur = mean_length(&self.edges, x);
+            let bounds = (
+                lo_start / r_guard,
+                hi_start * r_guard,
+                mean_length(&self.edges, x),
+            );
             for i in 0..x.len() {
-                let nb = &self.nb[i];
-                if nb.is_empty() {
+                if self.around[i].is_empty() {
                     continue;
                 }
-                let mut m = Point::<D>::zeros();
-                for &j in nb {
-                    m += prev[j as usize];
-                }
-                m /= nb.len() as f64;
-                if self.policy.keep_offsets {
-                    // The start's offset from the neighbours' mean (its Laplacian coordinate),
-                    // scaled with the boundary: a boundary carried onto itself does not move.
-                    let mut m0 = Point::<D>::zeros();
-                    for &j in nb {
-                        m0 += from[j as usize];
-                    }
-                    m0 /= nb.len() as f64;
-                    m += (from[i] - m0) * (m_cur / m_start);
-                }
                 let xi = x[i];
-                let d = self.tangential(&xi, (m - xi) * self.params.relax);
-                let cand = self.project(xi + d);
-                // Badness: (folded facets, distance of the edges out of bounds).
-                let badness = |x: &[Point<D>]| {
-                    let spacing: f64 = nb
-                        .iter()
-                        .map(|&j| {
-                            let l = (x[i] - x[j as usize]).norm() / m_cur;
-                            (lo_start / r_guard / l - 1.0)
-                                .max(l / (hi_start * r_guard) - 1.0)
-                                .max(0.0)
-                        })
-                        .sum();
-                    let folds = self.folds_around(x, i);
-                    (
-                        folds,
-                        if self.policy.guard_spacing {
-                            spacing
-                        } else {
-                            0.0
-                        },
-                    )
-                };
-                let before = badness(x);
-                x[i] = cand;
-                let after = badness(x);
+                let target = self.redistributed(&prev, i);
+                let d = self.tangential(front, &xi, (target - xi) * self.params.relax);
+                if d.norm() < 1e-12 * self.h {
+                    continue;
+                }
+                let before = (self.folds_around(x, i), self.spacing_badness(x, i, bounds));
+                x[i] = self.project(front, xi + d);
+                let after = (self.folds_around(x, i), self.spacing_badness(x, i, bounds));
                 if after.0 > before.0 || (after.0 == before.0 && after.1 > before.1 + 1e-12) {
                     x[i] = xi;
                 }
@@ -464,9 +568,9 @@ where
     /// The relaxation restores the start's spacing pattern, which can leave a few carried
     /// triangles badly shaped where the boundary changed most; a boundary triangle with three
     /// prescribed vertices bounds the quality of the cell on it, which no interior vertex move
-    /// can repair. So slide the vertices of poor triangles along the target surface toward
-    /// their neighbours' mean while that lowers the worst triangle around them (no new fold).
-    fn improve_triangles(&self, x: &mut [Point<D>]) {
+    /// can repair. So slide the vertices of poor triangles along the front toward their
+    /// neighbours' mean while that lowers the worst triangle around them (no new fold).
+    fn improve_triangles(&self, front: &Front, x: &mut [Point<D>]) {
         // A triangle is poor when its quality is above POOR_TRIANGLE and above its quality at
         // the start (so a boundary carried onto itself stays put); measured relative to that.
         let q0: Vec<f64> = (0..self.from.n_facets())
@@ -485,16 +589,15 @@ where
                 if nb.is_empty() || worst_around(x, i) <= 1.0 {
                     continue;
                 }
-                let mut m = Point::<D>::zeros();
-                for &j in nb {
-                    m += x[j as usize];
-                }
-                m /= nb.len() as f64;
+                let m = nb
+                    .iter()
+                    .fold(Point::<D>::zeros(), |s, &j| s + x[j as usize])
+                    / nb.len() as f64;
                 let xi = x[i];
                 let before = (self.folds_around(x, i), worst_around(x, i));
                 for frac in [0.5, 0.25, 0.125] {
-                    let d = self.tangential(&xi, (m - xi) * frac);
-                    x[i] = self.project(xi + d);
+                    let d = self.tangential(front, &xi, (m - xi) * frac);
+                    x[i] = self.project(front, xi + d);
                     let folds = self.folds_around(x, i);
                     if folds <= before.0 && worst_around(x, i) < before.1 * (1.0 - 1e-6) {
                         moved = true;
@@ -509,14 +612,118 @@ where
         }
     }
 
-    /// The largest distance of a point of `x` to the target's zero level set, in voxels.
-    fn max_residual(&self, x: &[Point<D>]) -> f64 {
-        let mut max_res: f64 = 0.0;
-        for xi in x {
-            let (_, r) = project(self.target, &self.map, *xi, 0, self.h);
-            max_res = max_res.max(r / self.h);
+    /// The points at a checkpoint against its zero set: a point the projection left further
+    /// than half the tolerance moves onto its nearest point of the zero set (when that folds
+    /// nothing more); returns the farthest point and its true distance, in voxels.
+    fn settle(&self, zero: &ZeroSet<D>, x: &mut [Point<D>]) -> (usize, f64) {
+        let mut worst = (0, 0.0f64);
+        for i in 0..x.len() {
+            let Some((p, mut d)) = zero.nearest(&x[i]) else {
+                return (i, f64::INFINITY);
+            };
+            if d > 0.5 * self.params.tolerance * self.h {
+                let xi = x[i];
+                let before = self.folds_around(x, i);
+                x[i] = p;
+                if self.folds_around(x, i) > before {
+                    x[i] = xi;
+                } else {
+                    d = 0.0;
+                }
+            }
+            if d / self.h > worst.1 {
+                worst = (i, d / self.h);
+            }
         }
-        max_res
+        worst
+    }
+
+    /// Carries `x` (on `start`, or anywhere near the first front when `None`) along the path to
+    /// its last front; returns the points at every checkpoint and the largest true distance to
+    /// the last front (voxels).
+    fn along(
+        &mut self,
+        x: &mut [Point<D>],
+        start: Option<&Volume>,
+        path: &[&Volume],
+        last_zero: &ZeroSet<D>,
+    ) -> Result<(Vec<Vec<Point<D>>>, f64)> {
+        let mut prev = start;
+        if start.is_some() {
+            self.travel = (2.0 * self.params.step + 1.0) * self.h;
+        }
+        let mut out = Vec::with_capacity(path.len());
+        let mut residual = 0.0;
+        for (k, &cp) in path.iter().enumerate() {
+            let is_last = k + 1 == path.len();
+            let a = prev.unwrap_or(cp);
+            let n = self.substeps(a, cp, x);
+            for j in 1..=n {
+                let front = Front {
+                    from: a,
+                    to: cp,
+                    s: j as f64 / n as f64,
+                };
+                for xi in x.iter_mut() {
+                    *xi = self.project(&front, *xi);
+                }
+                self.relax(&front, x, self.params.relax_per_step);
+            }
+            let front = Front::at(cp);
+            if is_last {
+                self.relax(&front, x, self.params.relax_iter);
+                if self.policy.improve_triangles {
+                    self.improve_triangles(&front, x);
+                }
+            }
+            let own;
+            let zero = if is_last {
+                last_zero
+            } else {
+                own = ZeroSet::<D>::of(cp)?;
+                &own
+            };
+            let (vertex, distance) = self.settle(zero, x);
+            if distance > self.params.tolerance {
+                return Err(BoundaryError::Residual {
+                    vertex,
+                    residual: distance,
+                    tolerance: self.params.tolerance,
+                    checkpoint: k + 1,
+                    checkpoints: path.len(),
+                }
+                .into());
+            }
+            let carried = Surface {
+                points: x.to_vec(),
+                facets: self.from.facets.clone(),
+            };
+            self.check_folds(&carried)
+                .map_err(|e| BoundaryError::AtCheckpoint {
+                    checkpoint: k + 1,
+                    checkpoints: path.len(),
+                    cause: Box::new(e),
+                })?;
+            self.reference = carried.points.clone();
+            out.push(carried.points);
+            residual = distance;
+            prev = Some(cp);
+        }
+        Ok((out, residual))
+    }
+
+    /// Substeps from front `a` to front `b`: the largest change of the level set at the points,
+    /// in steps of [`CarryParams::step`] voxels (1 when `a` is `b`).
+    fn substeps(&self, a: &Volume, b: &Volume, x: &[Point<D>]) -> usize {
+        if std::ptr::eq(a, b) {
+            return 1;
+        }
+        let change = x
+            .iter()
+            .map(|p| (sample(b, &self.map, p).0 - sample(a, &self.map, p).0).abs())
+            .fold(0.0, f64::max);
+        let n = (change / (self.params.step.max(1e-3) * self.h)).ceil() as usize;
+        n.clamp(1, self.params.max_substeps.max(1))
     }
 
     /// No fold-over: every polyline simple, no two crossing, each with the orientation it had
@@ -562,8 +769,14 @@ fn check_polylines<const D: usize>(
     carried: &Surface<D>,
 ) -> Result<(), BoundaryError> {
     let (s2, f2) = (carried.project_xy(), from.project_xy());
-    if !is_simple(&s2) {
-        return Err(BoundaryError::PolylinesCross);
+    if let Some((a, b)) = first_crossing(&s2) {
+        let f = s2.facet(a);
+        let at = (s2.points[f[0] as usize] + s2.points[f[1] as usize]) * 0.5;
+        return Err(BoundaryError::PolylinesCross {
+            vertices: [f[0] as usize, f[1] as usize],
+            other: [s2.facet(b)[0] as usize, s2.facet(b)[1] as usize],
+            at: [at[0], at[1]],
+        });
     }
     if let (Some(a), Some(b)) = (loop_areas(&s2), loop_areas(&f2)) {
         if a.iter().zip(&b).any(|(x, y)| (x > &0.0) != (y > &0.0)) {
@@ -573,9 +786,32 @@ fn check_polylines<const D: usize>(
     Ok(())
 }
 
+/// Carries the boundary `from`, which lies on the zero level set of `start`, along `path` (the
+/// checkpoint level sets from `start` to the next time, the last being the next time's; all on
+/// one grid, ventrack sign, signed distances), keeping its facets: point `i` of the result is
+/// point `i` of `from`, moved, at every checkpoint. See the module documentation.
+pub fn follow<const D: usize>(
+    from: &Surface<D>,
+    start: &Volume,
+    path: &[&Volume],
+    params: &CarryParams,
+) -> Result<Carried<D>>
+where
+    Dim<D>: Dimension<D> + Contour<D>,
+{
+    if start.dims != path.last().map_or(start.dims, |v| v.dims) {
+        return Err(BoundaryError::PathGridsDiffer {
+            found: start.dims,
+            target: path[path.len() - 1].dims,
+        }
+        .into());
+    }
+    carry_along(from, Some(start), path, params)
+}
+
 /// Carries the boundary `from` onto the zero level set of `target` (ventrack sign, `< 0`
-/// inside; a signed distance works best), keeping its facets: point `i` of the result is point
-/// `i` of `from`, moved. See the module documentation for the method and the checks.
+/// inside; a signed distance works best) in one jump, keeping its facets: point `i` of the
+/// result is point `i` of `from`, moved. See the module documentation for the checks.
 pub fn carry<const D: usize>(
     from: &Surface<D>,
     target: &Volume,
@@ -584,39 +820,38 @@ pub fn carry<const D: usize>(
 where
     Dim<D>: Dimension<D> + Contour<D>,
 {
-    let c = Carry::new(from, target, params)?;
-    let mut x: Vec<Point<D>> = from.points.iter().map(|p| c.project(*p)).collect();
-    c.relax(&mut x);
-    if c.policy.improve_triangles {
-        c.improve_triangles(&mut x);
-    }
-    let max_res = c.max_residual(&x);
+    carry_along(from, None, &[target], params)
+}
+
+fn carry_along<const D: usize>(
+    from: &Surface<D>,
+    start: Option<&Volume>,
+    path: &[&Volume],
+    params: &CarryParams,
+) -> Result<Carried<D>>
+where
+    Dim<D>: Dimension<D> + Contour<D>,
+{
+    let (mut c, zero) = Carry::new(from, path, params)?;
+    let mut x = from.points.clone();
+    let (checkpoints, max_residual) = c.along(&mut x, start, path, &zero)?;
     let movement: Vec<f64> = x
         .iter()
         .zip(&from.points)
         .map(|(a, b)| (a - b).norm())
         .collect();
-    let surface = Surface {
-        points: x,
-        facets: from.facets.clone(),
-    };
-    if max_res > params.tolerance {
-        return Err(BoundaryError::Residual {
-            residual: max_res,
-            tolerance: params.tolerance,
-        }
-        .into());
-    }
-    c.check_folds(&surface)?;
-    let ratio = c.check_spacing(&surface.points)?;
+    let spacing_ratio = c.check_spacing(&x)?;
     Ok(Carried {
-        surface,
+        surface: Surface {
+            points: x,
+            facets: from.facets.clone(),
+        },
+        checkpoints,
         movement,
-        max_residual: max_res,
-        spacing_ratio: ratio,
+        max_residual,
+        spacing_ratio,
     })
 }
-
 /// Carries `start` through each target in turn (`targets[t]` the level set at time `t + 1`);
 /// returns the boundary at every time after the start.
 pub fn track<const D: usize>(

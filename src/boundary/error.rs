@@ -10,6 +10,12 @@ pub enum BoundaryError {
         /// The requested count.
         n: usize,
     },
+    /// The boundary spacing is not a positive length.
+    #[error("resampling: the boundary spacing must be a positive length, got {spacing}")]
+    BadSpacing {
+        /// The spacing given.
+        spacing: f64,
+    },
     /// A boundary to resample has fewer than 3 vertices.
     #[error("resampling: a boundary has only {m} vertices")]
     ShortBoundary {
@@ -60,23 +66,59 @@ pub enum BoundaryError {
         /// Components of the target's boundary.
         target: usize,
     },
-    /// A carried point did not reach the target's zero level set.
+    /// A carried point did not reach a checkpoint's zero level set.
     #[error(
-        "correspondence: a carried point stays {residual:.3} voxels from the target boundary \
-         (tolerance {tolerance})"
+        "correspondence: carried vertex {vertex} stays {residual:.3} voxels from the front at \
+         checkpoint {checkpoint} of {checkpoints} (true distance to its zero set; tolerance \
+         {tolerance})"
     )]
     Residual {
-        /// The largest distance to the level set, in voxels.
+        /// The farthest vertex (index in the carried boundary).
+        vertex: usize,
+        /// Its distance to the front, in voxels.
         residual: f64,
         /// The accepted distance.
         tolerance: f64,
+        /// The checkpoint (1-based; the last is the next time's front).
+        checkpoint: usize,
+        /// Checkpoints on the path.
+        checkpoints: usize,
+    },
+    /// A path of fronts without any front.
+    #[error("correspondence: the path to the next time has no front")]
+    EmptyPath,
+    /// The fronts of a path lie on different grids.
+    #[error("correspondence: a front of the path has dims {found:?}, the target {target:?}")]
+    PathGridsDiffer {
+        /// The differing front's grid size.
+        found: [usize; 3],
+        /// The target's grid size.
+        target: [usize; 3],
+    },
+    /// A check that failed at one checkpoint of the path.
+    #[error("checkpoint {checkpoint} of {checkpoints}: {cause}")]
+    AtCheckpoint {
+        /// The checkpoint (1-based).
+        checkpoint: usize,
+        /// Checkpoints on the path.
+        checkpoints: usize,
+        /// What went wrong there.
+        cause: Box<BoundaryError>,
     },
     /// The carried polylines cross themselves or each other.
     #[error(
-        "correspondence: the carried polylines cross themselves or each other (fold-over); the \
-         change between the two times is too large for this boundary resolution"
+        "correspondence: the carried polylines cross themselves or each other (fold-over): the \
+         segment of vertices {vertices:?} meets that of {other:?} near ({:.2}, {:.2})",
+        at[0], at[1]
     )]
-    PolylinesCross,
+    PolylinesCross {
+        /// The vertices of one of the segments that meet.
+        vertices: [usize; 2],
+        /// The vertices of the other.
+        other: [usize; 2],
+        /// The first segment's midpoint (world x, y).
+        at: [f64; 2],
+    },
     /// A carried polyline runs the other way round.
     #[error("correspondence: a carried polyline reversed its orientation")]
     PolylineReversed,
@@ -100,6 +142,23 @@ pub enum BoundaryError {
         /// [`super::CarryParams::max_spacing_ratio`].
         limit: f64,
     },
+    /// Boundary adaptation parameters out of range.
+    #[error(
+        "boundary adaptation: the spacing must be a positive length and the bounds [low, high] \
+         with 0 < 2 low <= high (got spacing {spacing}, bounds {bounds:?})"
+    )]
+    BadAdaptParams {
+        /// The spacing given.
+        spacing: f64,
+        /// The bounds given.
+        bounds: [f64; 2],
+    },
+    /// The vertex ids or a tracked array do not have one entry per mesh vertex.
+    #[error("boundary adaptation: ids and tracked arrays need one entry per vertex ({vertices})")]
+    AdaptSizes {
+        /// The mesh's vertex count.
+        vertices: usize,
+    },
     /// A failure of [`super::track`] at one time.
     #[error("time {time}: {cause}")]
     AtTime {
@@ -116,6 +175,9 @@ impl BoundaryError {
         use BoundaryError::*;
         match self {
             TooFewVertices { .. }
+            | BadSpacing { .. }
+            | BadAdaptParams { .. }
+            | AdaptSizes { .. }
             | ShortBoundary { .. }
             | ZeroLength
             | ZeroStride
@@ -123,13 +185,15 @@ impl BoundaryError {
             | NotClosed
             | TargetNotAGrid { .. }
             | EmptyTarget
+            | EmptyPath
+            | PathGridsDiffer { .. }
             | ComponentCount { .. } => 2,
             Residual { .. }
-            | PolylinesCross
+            | PolylinesCross { .. }
             | PolylineReversed
             | TriangleFolded { .. }
             | Spacing { .. } => 1,
-            AtTime { cause, .. } => cause.exit_code(),
+            AtTime { cause, .. } | AtCheckpoint { cause, .. } => cause.exit_code(),
         }
     }
 }

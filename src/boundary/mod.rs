@@ -2,8 +2,10 @@
 //!
 //! The 2D boundary is the resampled contour of the first time ([`resample`], [`stride`]); the 3D
 //! boundary is a mesh's boundary vertices ([`mesh_boundary`]), since the 3D mesher places its
-//! own. [`track`] carries it through the later times' level sets so that vertex `i` is the same
-//! at every time.
+//! own. [`follow`] carries it along the level-set evolution from one time to the next (many small
+//! moves, each projected on the current front, with tangential redistribution), [`carry`] in
+//! one jump, [`track`] through the later times' level sets, so that vertex `i` is the same at
+//! every time.
 
 mod error;
 pub use error::BoundaryError;
@@ -11,5 +13,10 @@ pub use error::BoundaryError;
 mod correspond;
 mod resample;
 
-pub use correspond::{carry, is_simple, mesh_boundary, track, Carried, CarryParams};
-pub use resample::{loops_of, resample, resample_loop, stride, stride_loop};
+pub use correspond::{
+    carry, first_crossing, follow, is_simple, mesh_boundary, track, Carried, CarryParams,
+};
+pub use resample::{
+    loop_length, loops_of, resample, resample_loop, resample_spaced, stride, stride_loop,
+    MIN_LOOP_VERTICES,
+};

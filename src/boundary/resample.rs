@@ -48,6 +48,35 @@ pub fn resample(s: &Surface<2>, n: usize) -> Result<Surface<2>> {
     Ok(Surface::from_loops(&out?)?)
 }
 
+/// The fewest vertices [`resample_spaced`] puts on a loop, however short: a hexagon.
+pub const MIN_LOOP_VERTICES: usize = 6;
+
+/// Every loop of `s` resampled to equal spacing as near `spacing` (world units) as a whole
+/// number of vertices allows (at least [`MIN_LOOP_VERTICES`] per loop): the boundary resolution
+/// as a length, so small and large loops get the same spacing.
+pub fn resample_spaced(s: &Surface<2>, spacing: f64) -> Result<Surface<2>> {
+    if !(spacing.is_finite() && spacing > 0.0) {
+        return Err(BoundaryError::BadSpacing { spacing }.into());
+    }
+    let loops = loops_of(s)?;
+    let out: Result<Vec<_>> = loops
+        .iter()
+        .map(|l| {
+            let n = (loop_length(l) / spacing).round() as usize;
+            resample_loop(l, n.max(MIN_LOOP_VERTICES))
+        })
+        .collect();
+    Ok(Surface::from_loops(&out?)?)
+}
+
+/// The length of the closed polyline `points` (closing segment included).
+pub fn loop_length(points: &[Point<2>]) -> f64 {
+    let m = points.len();
+    (0..m)
+        .map(|i| (points[(i + 1) % m] - points[i]).norm())
+        .sum()
+}
+
 /// The paper's manual rule: vertices `start, start + stride, start + 2 stride, ...` of the
 /// closed polyline, as many as fit before wrapping around (`len / stride`).
 pub fn stride_loop(points: &[Point<2>], start: usize, stride: usize) -> Result<Vec<Point<2>>> {
@@ -113,6 +142,27 @@ mod tests {
         let s = resample(&Surface::from_loops(&[square()]).unwrap(), 10).unwrap();
         assert!(s.enclosed_measure() > 0.0);
         assert!(resample_loop(&square(), 2).is_err());
+    }
+
+    #[test]
+    fn spacing_sets_the_count_per_loop() {
+        let big: Vec<Point<2>> = square().iter().map(|p| p * 5.0).collect();
+        let s = Surface::from_loops(&[square(), big]).unwrap();
+        let r = resample_spaced(&s, 0.5).unwrap();
+        let loops = r.loops().unwrap();
+        // Perimeters 12 and 60: 24 and 120 vertices, each 0.5 apart.
+        assert_eq!(
+            loops.iter().map(|l| l.len()).collect::<Vec<_>>(),
+            vec![24, 120]
+        );
+        let tiny = resample_spaced(&s, 100.0).unwrap();
+        assert!(tiny
+            .loops()
+            .unwrap()
+            .iter()
+            .all(|l| l.len() == MIN_LOOP_VERTICES));
+        assert!(resample_spaced(&s, 0.0).is_err());
+        assert!(resample_spaced(&s, f64::NAN).is_err());
     }
 
     #[test]

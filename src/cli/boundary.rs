@@ -41,10 +41,10 @@ pub struct Args {
     /// Output folder (created if missing).
     #[arg(long)]
     pub out: PathBuf,
-    /// Vertices per boundary component (2D; the paper used 225). In 3D the first time's contour
-    /// vertices are carried.
-    #[arg(long, default_value_t = 225)]
-    pub vertices: usize,
+    /// Spacing of the boundary vertices along every component, world units (2D; default one
+    /// voxel). In 3D the first time's contour vertices are carried.
+    #[arg(long, value_name = "LEN")]
+    pub vertex_spacing: Option<f64>,
     /// How the later times' vertices are found.
     #[arg(long, value_enum, default_value_t = Method::NormalFlow)]
     pub method: Method,
@@ -172,7 +172,7 @@ fn run_d<const D: usize>(a: &Args, phis: &[TimeLevelSet]) -> Result<()>
 where
     Dim<D>: Dimension<D> + Contour<D>,
 {
-    let first = sample::<D>(a, contour(a, phis, 0)?)?;
+    let first = sample::<D>(a, contour(a, phis, 0)?, &phis[0].0)?;
     let mut lines = vec![format!(
         "time 0 ({}, {}): {} components, {} vertices",
         a.inputs[0].display(),
@@ -207,9 +207,9 @@ where
     levelset::contour::<D>(&phis[t].0, 0.0).map_err(|e| e.in_file(&a.inputs[t]))
 }
 
-/// A contour's vertices as the method takes them: in 2D resampled to `--vertices` per
-/// component (normal flow) or every `--stride`-th from `--start` (stride); in 3D all of them.
-fn sample<const D: usize>(a: &Args, s: Surface<D>) -> Result<Surface<D>>
+/// A contour's vertices as the method takes them: in 2D resampled to `--vertex-spacing` along
+/// each component (normal flow) or every `--stride`-th from `--start` (stride); in 3D all of them.
+fn sample<const D: usize>(a: &Args, s: Surface<D>, phi: &Volume) -> Result<Surface<D>>
 where
     Dim<D>: Dimension<D>,
 {
@@ -218,7 +218,10 @@ where
     }
     let s2 = s.project_xy();
     let r = match a.method {
-        Method::NormalFlow => boundary::resample(&s2, a.vertices)?,
+        Method::NormalFlow => {
+            let h = a.vertex_spacing.unwrap_or(levelset::min_spacing(phi));
+            boundary::resample_spaced(&s2, h)?
+        }
         Method::Stride => boundary::stride(&s2, a.start, a.stride)?,
     };
     Ok(from2(&r))
@@ -245,7 +248,11 @@ where
     };
     let r = levelset::evolve_to_target(&phis[t - 1].0, &phis[t].0, &ev)
         .map_err(|e| e.in_file(&a.inputs[t]))?;
-    let c = boundary::carry(prev, &phis[t].0, &params).map_err(|e| e.in_file(&a.inputs[t]))?;
+    // Along the evolution's fronts, then onto time t's own level set.
+    let mut path: Vec<&Volume> = r.fronts.iter().map(|f| &f.1).collect();
+    path.push(&phis[t].0);
+    let c = boundary::follow(prev, &phis[t - 1].0, &path, &params)
+        .map_err(|e| e.in_file(&a.inputs[t]))?;
     let line = format!(
         "time {t} ({}, {}): evolution {} iterations (symmetric difference {} -> {} voxels); {} \
          vertices carried, max residual {:.4} voxels, spacing ratio {:.3}",
@@ -272,7 +279,7 @@ fn stride_at<const D: usize>(
 where
     Dim<D>: Dimension<D> + Contour<D>,
 {
-    let s = sample(a, contour(a, phis, t)?)?;
+    let s = sample(a, contour(a, phis, t)?, &phis[t].0)?;
     if s.points.len() != first.points.len() || s.components().1 != first.components().1 {
         return Err(Error::bad_file(
             &a.inputs[t],

@@ -51,6 +51,11 @@ pub struct EvolveResult {
     pub performed: usize,
     /// Symmetric difference (voxels) before the first iteration and after each one.
     pub history: Vec<usize>,
+    /// The path of the front: the level set (a signed distance) at every re-initialisation
+    /// before the best iteration, then [`EvolveResult::phi`], with the iteration of each. The
+    /// front moves at most `cfl * reinit_every` voxels from one to the next: the checkpoints a
+    /// correspondence that follows the motion projects on.
+    pub fronts: Vec<(usize, Volume)>,
 }
 
 /// Number of voxels where `a` and `b` disagree on inside (`< 0`).
@@ -102,6 +107,7 @@ pub fn evolve_to_target(
         .collect();
     let mut history = vec![symmetric_difference(&cur, target)];
     let mut best = (history[0], 0usize, cur.clone());
+    let mut fronts: Vec<(usize, Volume)> = Vec::new();
     let mut next = cur.clone();
     let mut it = 0;
     while it < params.max_iter && it - best.1 < params.patience {
@@ -119,6 +125,7 @@ pub fn evolve_to_target(
         if params.reinit_every > 0 && it % params.reinit_every == 0 {
             // Invariant: n_in is neither 0 nor all voxels, so there is a sign change.
             cur = redistance(&cur).expect("a level set with both signs has a boundary");
+            fronts.push((it, cur.clone()));
         }
         let sd = symmetric_difference(&cur, target);
         history.push(sd);
@@ -127,11 +134,15 @@ pub fn evolve_to_target(
         }
     }
     let phi = redistance(&best.2).expect("the best level set has both signs");
+    // Checkpoints after the best iteration are not on the path to it.
+    fronts.retain(|(i, _)| *i < best.1);
+    fronts.push((best.1, phi.clone()));
     Ok(EvolveResult {
         phi,
         iterations: best.1,
         performed: it,
         history,
+        fronts,
     })
 }
 
@@ -235,6 +246,15 @@ mod tests {
             );
             assert!(r.iterations > 3 && r.performed == r.iterations + 5);
             assert_eq!(r.history.len(), r.performed + 1);
+            // The path: checkpoints in iteration order, at most reinit_every apart, ending at
+            // the best level set.
+            let its: Vec<usize> = r.fronts.iter().map(|f| f.0).collect();
+            assert!(
+                its.windows(2).all(|w| w[0] < w[1] && w[1] - w[0] <= 5),
+                "{its:?}"
+            );
+            assert_eq!(its.last(), Some(&r.iterations));
+            assert_eq!(r.fronts.last().map(|f| &f.1.data), Some(&r.phi.data));
         }
     }
 

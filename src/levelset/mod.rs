@@ -15,6 +15,7 @@ mod contour;
 mod distance;
 mod evolve;
 mod grid;
+mod zero_set;
 
 pub use chan_vese::{chan_vese, checkerboard, ChanVeseParams, ChanVeseResult, InitLevelSet};
 pub use contour::{contour, marching_squares, marching_tetrahedra, Contour};
@@ -23,3 +24,4 @@ pub use distance::{
 };
 pub use evolve::{evolve_to_target, symmetric_difference, EvolveParams, EvolveResult};
 pub use grid::{sample, GridMap};
+pub use zero_set::{closest_on_simplex, ZeroSet};

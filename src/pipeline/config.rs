@@ -51,10 +51,20 @@ pub enum Outer {
 pub struct BoundaryConfig {
     /// Traced or level set.
     pub method: BoundaryMethod,
-    /// Vertices per ventricle boundary component (the paper used 225).
-    pub vertices: usize,
-    /// Vertices on the outer brain boundary.
-    pub brain_vertices: usize,
+    /// The boundary resolution as a length (world units): the spacing of the boundary vertices
+    /// on every loop in 2D, and the spacing the boundary adaptation keeps within
+    /// [`BoundaryConfig::spacing_bounds`] in 2D and 3D. When absent, the scan's smallest voxel
+    /// size.
+    pub spacing: Option<f64>,
+    /// Removed: the count of vertices per ventricle loop; refused with a pointer to `spacing`.
+    #[serde(skip_serializing, deserialize_with = "refuse_vertices")]
+    pub vertices: Removed,
+    /// Removed: the count of vertices on the brain loop; refused with a pointer to `spacing`.
+    #[serde(skip_serializing, deserialize_with = "refuse_brain_vertices")]
+    pub brain_vertices: Removed,
+    /// The boundary adaptation keeps every boundary edge between these multiples of `spacing`:
+    /// a longer one is split, a shorter one collapsed (where the cells allow).
+    pub spacing_bounds: [f64; 2],
     /// Track the outer brain boundary too (it grows in the paper's Fig. 14); when false it is
     /// held fixed.
     pub track_brain: bool,
@@ -77,8 +87,10 @@ impl Default for BoundaryConfig {
         let carry = crate::boundary::CarryParams::default();
         BoundaryConfig {
             method: BoundaryMethod::default(),
-            vertices: 225,
-            brain_vertices: 200,
+            spacing: None,
+            vertices: Removed,
+            brain_vertices: Removed,
+            spacing_bounds: [0.5, 2.0],
             track_brain: true,
             outer: Outer::default(),
             box_margin: 2,
@@ -87,6 +99,36 @@ impl Default for BoundaryConfig {
             max_spacing_ratio: carry.max_spacing_ratio,
         }
     }
+}
+
+impl BoundaryConfig {
+    /// The boundary spacing for a scan whose smallest voxel size is `voxel`: as given, else
+    /// one voxel.
+    pub fn spacing_or(&self, voxel: f64) -> f64 {
+        self.spacing.unwrap_or(voxel)
+    }
+}
+
+/// A setting that was removed: absent in every valid configuration; present in a file, it is
+/// refused with a message that names it and its replacement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Removed;
+
+/// The refusal of a removed boundary count.
+fn removed_count<E: serde::de::Error>(field: &str) -> E {
+    E::custom(format!(
+        "`[boundary] {field}` was removed: the boundary resolution is now a length, \
+         `[boundary] spacing` (world units, e.g. mm; default the scan's smallest voxel size); \
+         replace `{field}` with `spacing`"
+    ))
+}
+
+fn refuse_vertices<'de, De: serde::Deserializer<'de>>(_: De) -> Result<Removed, De::Error> {
+    Err(removed_count("vertices"))
+}
+
+fn refuse_brain_vertices<'de, De: serde::Deserializer<'de>>(_: De) -> Result<Removed, De::Error> {
+    Err(removed_count("brain_vertices"))
 }
 
 /// Initial mesh controls: the scenario's `[mesh]` section.

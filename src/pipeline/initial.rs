@@ -36,8 +36,9 @@ where
 impl Mesher<2> for Dim<2> {
     fn initial_mesh(config: &TrackConfig, t0: &Segmented) -> Result<InitialMesh<2>> {
         let (b, m) = (&config.boundary, &config.mesh);
-        let outer = boundary::resample(&levelset::contour::<2>(&t0.psi, 0.0)?, b.brain_vertices)?;
-        let vent = boundary::resample(&levelset::contour::<2>(&t0.phi, 0.0)?, b.vertices)?;
+        let h = b.spacing_or(levelset::min_spacing(&t0.phi));
+        let outer = boundary::resample_spaced(&levelset::contour::<2>(&t0.psi, 0.0)?, h)?;
+        let vent = boundary::resample_spaced(&levelset::contour::<2>(&t0.phi, 0.0)?, h)?;
         let mut loops = boundary::loops_of(&outer)?;
         loops.extend(boundary::loops_of(&vent)?);
         // Outer boundaries counter-clockwise, ventricles (holes) clockwise.

@@ -90,6 +90,11 @@ pub struct Segmented {
     pub threshold: f64,
     /// The constant-speed evolution from the previous time.
     pub evolution: Option<Evolution>,
+    /// The path of the meshed domain's level set from the previous time to this one: the
+    /// domain at every checkpoint of the evolution (a front at most a few voxels from the
+    /// last), the last being [`Segmented::domain`]; the outer level set is blended linearly
+    /// along it. Just `domain` when nothing evolved; empty at the first time.
+    pub fronts: Vec<Volume>,
     /// What the registration did.
     pub registration: Option<String>,
 }
@@ -160,17 +165,15 @@ fn segment_one<const D: usize>(
     let outer = outer_mask(scan, &img, before.first(), config)?;
     let seg_phi = levelset::signed_distance(&ventricles).ok_or(TrackError::EmptySegmentation)?;
     let psi = levelset::signed_distance(&outer).ok_or(TrackError::EmptyOuter)?;
-    let (phi, evolution) = match (config.boundary.method, before.last()) {
+    let (phi, evolution, path) = match (config.boundary.method, before.last()) {
         (BoundaryMethod::LevelSet, Some(prev)) => evolve(scan, t, prev, &seg_phi, config, sink)?,
-        _ => (seg_phi, None),
+        _ => (seg_phi, None, Vec::new()),
     };
-    let domain = psi.with_data(
-        psi.data
-            .iter()
-            .zip(&phi.data)
-            .map(|(&a, &b)| a.max(-b))
-            .collect(),
-    );
+    let domain = domain_of(&psi, &phi);
+    let fronts = match before.last() {
+        Some(prev) => domain_path(prev, &psi, &path, &domain),
+        None => Vec::new(),
+    };
     sink.note(&format!(
         "time {t} ({}, t = {}): threshold {threshold:.2}, ventricles {:.1} (segmented), \
          outer {:.1}",
@@ -188,8 +191,51 @@ fn segment_one<const D: usize>(
         domain,
         threshold,
         evolution,
+        fronts,
         registration,
     })
+}
+
+/// The level set of the meshed domain: inside the outer boundary (`psi < 0`) and outside the
+/// ventricles (`phi > 0`).
+fn domain_of(psi: &Volume, phi: &Volume) -> Volume {
+    psi.with_data(
+        psi.data
+            .iter()
+            .zip(&phi.data)
+            .map(|(&a, &b)| a.max(-b))
+            .collect(),
+    )
+}
+
+/// The domain at every checkpoint `(iteration, phi)` of the evolution before its last (the
+/// outer level set blended from the previous time's by the fraction of the iterations), then
+/// `domain`.
+fn domain_path(
+    prev: &Segmented,
+    psi: &Volume,
+    path: &[(usize, Volume)],
+    domain: &Volume,
+) -> Vec<Volume> {
+    let last = path.last().map_or(0, |p| p.0);
+    let mut out: Vec<Volume> = path
+        .iter()
+        .filter(|(it, _)| *it < last)
+        .map(|(it, phi)| {
+            let s = *it as f32 / last as f32;
+            let blend = psi.with_data(
+                prev.psi
+                    .data
+                    .iter()
+                    .zip(&psi.data)
+                    .map(|(&a, &b)| a + (b - a) * s)
+                    .collect(),
+            );
+            domain_of(&blend, phi)
+        })
+        .collect();
+    out.push(domain.clone());
+    out
 }
 
 /// The outer mask: the brain mask of this scan (or of the first when the brain is not
@@ -214,8 +260,13 @@ fn outer_mask<const D: usize>(
     }
 }
 
+/// The evolved level set, what the evolution did, and its checkpoints.
+type Evolved = (Volume, Option<Evolution>, Vec<(usize, Volume)>);
+
 /// The constant-speed evolution from the previous time's level set toward this scan's
 /// segmentation (Simulation 3).
+/// Returns the level set, what the evolution did and its checkpoints (see
+/// [`levelset::EvolveResult::fronts`]).
 fn evolve<const D: usize>(
     scan: &Scan<D>,
     t: usize,
@@ -223,7 +274,7 @@ fn evolve<const D: usize>(
     target: &Volume,
     config: &TrackConfig,
     sink: &mut dyn Sink<D>,
-) -> Result<(Volume, Option<Evolution>)> {
+) -> Result<Evolved> {
     sink.stage(&format!("constant-speed evolution to {}", scan.name));
     let ev = EvolveParams {
         patience: config.boundary.patience,
@@ -243,7 +294,7 @@ fn evolve<const D: usize>(
         start: first,
         best,
     };
-    Ok((r.phi, Some(evolution)))
+    Ok((r.phi, Some(evolution), r.fronts))
 }
 
 /// A box mask inset `margin` voxels from the border of `like`.

@@ -167,7 +167,14 @@ impl Scenario {
                 out("boundary.tolerance", "positive", None),
             ),
             (self.warp.steps == 0, out("warp.steps", "at least 1", None)),
-            (b.vertices < 3, out("boundary.vertices", "at least 3", None)),
+            (
+                b.spacing.is_some_and(|h| !(h.is_finite() && h > 0.0)),
+                out("boundary.spacing", "positive", b.spacing),
+            ),
+            (
+                !(b.spacing_bounds[0] > 0.0 && b.spacing_bounds[0] * 2.0 <= b.spacing_bounds[1]),
+                out("boundary.spacing_bounds", "0 < low, 2 low <= high", None),
+            ),
             (
                 !(m.min_angle > 0.0 && m.min_angle <= 34.0),
                 out("mesh.min_angle", "in (0, 34] degrees", Some(m.min_angle)),
@@ -208,7 +215,8 @@ threshold = 20
         let s = Scenario::parse(MINIMAL, Path::new("s.toml")).unwrap();
         assert_eq!(s.scans.len(), 2);
         assert_eq!(s.scans[1].filter, Some(4));
-        assert_eq!(s.boundary.vertices, 225);
+        assert_eq!(s.boundary.spacing, None);
+        assert_eq!(s.boundary.spacing_or(0.8), 0.8);
         assert_eq!(s.boundary.method, super::super::BoundaryMethod::LevelSet);
         assert_eq!(s.warp.schedule, crate::warp::Schedule::Auto);
         assert_eq!(s.improve.method, crate::quality::Method::All);
@@ -240,6 +248,30 @@ threshold = 20
         assert!(
             e.to_string().contains("image.png") && e.to_string().contains(".toml"),
             "{e}"
+        );
+    }
+
+    #[test]
+    fn removed_vertex_counts_point_to_spacing() {
+        for field in ["vertices", "brain_vertices"] {
+            let text = format!("{MINIMAL}\n[boundary]\n{field} = 100\n");
+            let e = Scenario::parse(&text, Path::new("s.toml")).unwrap_err();
+            let msg = e.to_string();
+            assert_eq!(e.exit_code(), 2);
+            assert!(
+                msg.contains("s.toml") && msg.contains(field) && msg.contains("spacing"),
+                "{msg}"
+            );
+        }
+        let text = format!("{MINIMAL}\n[boundary]\nspacing = 0.75\n");
+        let s = Scenario::parse(&text, Path::new("s.toml")).unwrap();
+        assert_eq!(s.boundary.spacing, Some(0.75));
+        let text = format!("{MINIMAL}\n[boundary]\nspacing = -1\n");
+        assert_eq!(
+            Scenario::parse(&text, Path::new("s.toml"))
+                .unwrap_err()
+                .exit_code(),
+            2
         );
     }
 

@@ -179,7 +179,7 @@ where
             c.movement.iter().copied().fold(0.0, f64::max)
         ));
         sink.stage(&format!("warp to time {t}"));
-        let (rows, result) = self.warp(t, now, &c.surface, sink);
+        let (rows, result) = self.warp(t, now, &c.checkpoints, sink);
         for r in rows.iter().filter(|r| r.halvings > 0) {
             sink.note(&format!(
                 "time {t}, step {}: the full step inverted {} cells; halved {} times \
@@ -240,7 +240,9 @@ where
         };
         // A changed topology is a property of the scan (bad input, exit 2); a carry that fails
         // its checks is a failure at run time (exit 1). Either way the earlier times are kept.
-        boundary::carry(from, &self.segmented[t].domain, &params).map_err(|e| {
+        let path: Vec<&image::Volume> = self.segmented[t].fronts.iter().collect();
+        let start = &self.segmented[t - 1].domain;
+        boundary::follow(from, start, &path, &params).map_err(|e| {
             if e.is_bad_input() {
                 let e = TrackError::AtTime {
                     time: t,
@@ -260,17 +262,22 @@ where
         &self,
         t: usize,
         now: &mut Current<D>,
-        goal_surface: &Surface<D>,
+        checkpoints: &[Vec<Point<D>>],
         sink: &mut dyn Sink<D>,
     ) -> (Vec<StepRow>, Result<Vec<StepInfo>>) {
-        let goal: Vec<Point<D>> = now
-            .part
-            .prescribed
-            .iter()
-            .map(|&p| goal_surface.points[now.surface_of[p as usize] as usize])
-            .collect();
-        let source = warp::prescribed_positions(&now.mesh, &now.part);
-        let targets = self.config.warp.targets(&source, goal);
+        // The carried boundary's checkpoints are the intermediate targets (the schedule's own
+        // between each two); one step per time keeps the last alone.
+        let one_step = self.config.warp.schedule == warp::Schedule::OneStep;
+        let goals = &checkpoints[if one_step { checkpoints.len() - 1 } else { 0 }..];
+        let mut source = warp::prescribed_positions(&now.mesh, &now.part);
+        let mut targets = Vec::new();
+        for goal_points in goals {
+            let goal: Vec<Point<D>> = (now.part.prescribed.iter())
+                .map(|&p| goal_points[now.surface_of[p as usize] as usize])
+                .collect();
+            targets.extend(self.config.warp.targets(&source, goal.clone()));
+            source = goal;
+        }
         let opts = WarpOptions {
             max_halvings: self.config.warp.halvings_allowed(),
             ..self.config.warp
