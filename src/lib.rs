@@ -25,6 +25,7 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod adapt;
 pub mod boundary;
 pub mod cli;
 pub mod error;
