@@ -231,10 +231,8 @@ where
             }
         }
         for &(l, a, b) in edges.iter().rev().filter(|e| e.0 < lo * h) {
-            if self.free(a, b) && self.length(a, b) == l {
-                if !self.try_collapse(a, b, report) {
-                    self.try_collapse(b, a, report);
-                }
+            if self.free(a, b) && self.length(a, b) == l && !self.try_collapse(a, b, report) {
+                self.try_collapse(b, a, report);
             }
         }
         before != (report.splits, report.collapses)
