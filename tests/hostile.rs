@@ -349,7 +349,7 @@ fn scenario_values_out_of_range_name_the_field_and_line() {
             "",
             "",
             "[boundary]\nvertices = 1000000000000",
-            &["boundary.vertices", "line 14"],
+            &["[boundary] vertices", "line 14", "spacing"],
         ),
         (
             "",
@@ -377,7 +377,7 @@ fn scenario_values_out_of_range_name_the_field_and_line() {
             "",
             "",
             "[boundary]\nbrain_vertices = 0",
-            &["boundary.brain_vertices", "line 14"],
+            &["[boundary] brain_vertices", "line 14", "spacing"],
         ),
         (
             "",
@@ -419,8 +419,8 @@ fn scenario_sizes_bounded_by_the_image_are_refused_before_the_run() {
     let dir = tempfile::tempdir().unwrap();
     for (sections, words) in [
         (
-            "[boundary]\nvertices = 100000",
-            &["boundary.vertices", "line 14", "4 x"][..],
+            "[boundary]\nspacing = 0.01",
+            &["boundary.spacing", "line 14", "quarter"][..],
         ),
         (
             "[mesh]\nsize = 0.001",

@@ -52,11 +52,10 @@ fn scans<const D: usize>(images: Vec<Volume>) -> Vec<Scan<D>> {
         .collect()
 }
 
-/// The 2D config: ventricle loops of 48 vertices.
+/// The 2D config: boundary vertices 1.5 voxels apart.
 fn config(topology: Topology) -> TrackConfig {
     let mut c = TrackConfig::default();
-    c.boundary.vertices = 48;
-    c.boundary.brain_vertices = 80;
+    c.boundary.spacing = Some(1.5);
     c.boundary.topology = topology;
     c
 }

@@ -16,6 +16,7 @@ mod distance;
 mod evolve;
 mod grid;
 mod topology;
+mod zero_set;
 
 pub use chan_vese::{chan_vese, checkerboard, ChanVeseParams, ChanVeseResult, InitLevelSet};
 pub use contour::{contour, marching_squares, marching_tetrahedra, Contour};
@@ -25,3 +26,4 @@ pub use distance::{
 pub use evolve::{evolve_to_target, symmetric_difference, EvolveParams, EvolveResult};
 pub use grid::{sample, GridMap};
 pub use topology::{preserve_topology, Preserved, Topology};
+pub use zero_set::{closest_on_simplex, ZeroSet};

@@ -58,7 +58,7 @@ fn check_output_location(s: &Scenario) -> Result<()> {
 /// to refuse sizes that cannot fit the budget).
 const BYTES_PER_MESH_VERTEX: u128 = 1024;
 
-/// The values that the image bounds: filter sizes, loop vertices (2D) and the mesh size.
+/// The values that the image bounds: filter sizes, the boundary spacing and the mesh size.
 fn check_against_image(s: &Scenario, image: &Volume) -> Result<()> {
     let dims = image.dims;
     let largest = dims.iter().copied().max().unwrap_or(1);
@@ -71,18 +71,11 @@ fn check_against_image(s: &Scenario, image: &Volume) -> Result<()> {
             return Err(s.refuse(&format!("scans[{i}].filter"), rule, k));
         }
     }
-    if image.is_2d() {
-        let most = 4 * (dims[0] + dims[1]);
-        let b = &s.boundary;
-        for (field, n) in [
-            ("boundary.vertices", b.vertices),
-            ("boundary.brain_vertices", b.brain_vertices),
-        ] {
-            if n > most {
-                let rule = format!("at most {most}, 4 x (width + height) of the image");
-                return Err(s.refuse(field, rule, n));
-            }
-        }
+    // The boundary vertices a loop gets: at most 4 per voxel of its length.
+    let voxel = image.spacing.iter().copied().fold(f64::INFINITY, f64::min);
+    if let Some(h) = s.boundary.spacing.filter(|&h| h < voxel / 4.0) {
+        let rule = format!("at least a quarter of the smallest voxel size ({voxel})");
+        return Err(s.refuse("boundary.spacing", rule, h));
     }
     if let Some(h) = s.mesh.size {
         let vertices = (0..3)

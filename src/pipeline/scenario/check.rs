@@ -179,20 +179,13 @@ fn check_scans(s: &Scenario, r: &mut Rules) {
 fn check_sections(s: &Scenario, r: &mut Rules) {
     let (b, m, w, q) = (&s.boundary, &s.mesh, &s.warp, &s.improve);
     let count = |n: usize, lo: usize, hi: usize| (lo..=hi).contains(&n);
-    let vertices = "from 3 to 100000 (and at most 4 x (width + height) of the image in 2D)";
-    r.rule(
-        count(b.vertices, 3, MAX_COUNT),
-        "boundary.vertices",
-        vertices,
-        b.vertices,
-    );
-    let bv = b.brain_vertices;
-    r.rule(
-        count(bv, 3, MAX_COUNT),
-        "boundary.brain_vertices",
-        vertices,
-        bv,
-    );
+    if let Some(h) = b.spacing {
+        r.rule(positive(h), "boundary.spacing", "positive and finite", h);
+    }
+    let [lo, hi] = b.spacing_bounds;
+    let ok = positive(lo) && hi.is_finite() && 2.0 * lo <= hi;
+    let rule = "[low, high] with 0 < low and 2 low <= high";
+    r.rule(ok, "boundary.spacing_bounds", rule, format!("[{lo}, {hi}]"));
     let p = b.patience;
     r.rule(
         count(p, 1, MAX_COUNT),
