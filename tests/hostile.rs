@@ -232,7 +232,8 @@ fn tiff_sample_formats_are_read_or_refused_never_a_panic() {
     for ty in [1u16, 2, 4, 5, 8, 11, 12, 16] {
         let p = dir.path().join(format!("type{ty}.tif"));
         std::fs::write(&p, tiff(4, 4, 8, ty, &[7u8; 16])).unwrap();
-        let (code, _, err) = ventrack(&["filter", s(&p), "--mean", "1", "--out", s(&out)]);
+        let args = ["filter", s(&p), "--mean", "1", "--out", s(&out), "--force"];
+        let (code, _, err) = ventrack(&args);
         assert!(code == 0 || code == 2, "type {ty}: exit {code}: {err}");
         if code == 2 {
             assert!(err.contains(&format!("type{ty}.tif")), "{err}");
@@ -496,7 +497,7 @@ fn non_utf8_text_and_folders_or_devices_where_a_file_is_expected_are_bad_input()
         ],
         &["dir.nii"],
     );
-    refused(&["run", s(d)], &["folder"]);
+    refused(&["run", s(d)], &["expected a scenario .toml"]);
 }
 
 /// A legacy VTK triangle with the given version line.

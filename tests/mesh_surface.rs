@@ -175,6 +175,7 @@ fn a_vtk_surface_meshes_like_the_same_obj() {
             "0.2",
             "--out",
             s(&out),
+            "--force",
         ]);
         assert_eq!(code, 0, "{}: {err}", input.display());
         assert!(stdout.contains("tetrahedra"), "{stdout}");

@@ -295,12 +295,13 @@ fn a_ventricle_that_vanishes_is_remeshed_and_the_run_goes_on() {
             AnyMesh::D3(_) => panic!("a 3D mesh in a 2D run"),
         }
     }
-    for t in ["time_002.vtu", "time_003.vtu"] {
-        let AnyMesh::D2(m) = io::read_mesh(&out.join(t), &ReadOptions::default()).unwrap() else {
-            panic!("{t} is not 2D");
+    let at_times = pvd_files(&out.join("times.pvd"));
+    for t in &at_times[2..4] {
+        let AnyMesh::D2(m) = io::read_mesh(t, &ReadOptions::default()).unwrap() else {
+            panic!("{} is not 2D", t.display());
         };
         let (b, _) = ventrack::boundary::mesh_boundary(&m).unwrap();
-        assert_eq!(b.components().1, 2, "{t}");
+        assert_eq!(b.components().1, 2, "{}", t.display());
     }
 }
 

@@ -7,8 +7,8 @@ use super::volumes::COLUMNS;
 use super::BidsError;
 use crate::io::{self, Table};
 use crate::report::{curves, Curve};
-use plotters::style::{Color, Palette, Palette99};
 use crate::{Error, Result};
+use plotters::style::{Color, Palette, Palette99};
 use std::collections::BTreeMap;
 use std::path::Path;
 

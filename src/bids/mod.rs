@@ -96,7 +96,15 @@ fn one_subject(
     if s.sessions.len() < 2 {
         return skipped(&dir, label, s.sessions.len());
     }
-    let run = participant(&s, template, overrides, &o.out, o.template.as_deref(), o.quiet).and_then(|rows| {
+    let run = participant(
+        &s,
+        template,
+        overrides,
+        &o.out,
+        o.template.as_deref(),
+        o.quiet,
+    )
+    .and_then(|rows| {
         io::write_tsv(&subject_file(&dir, label, "volumes.tsv"), &to_table(&rows))?;
         Ok(rows)
     });

@@ -15,8 +15,8 @@ use crate::io::record::Provenance;
 use crate::io::{self, Table};
 use crate::levelset::Contour;
 use crate::pipeline::{
-    checksum, prepare, track, Figures, Mesher, OutputFolder, Reached, RunOptions, Scan, Scans, Scenario,
-    Segmented, Sink, Start, Step,
+    checksum, prepare, track, Figures, Mesher, OutputFolder, Reached, RunOptions, Scan, Scans,
+    Scenario, Segmented, Sink, Start, Step,
 };
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
@@ -141,7 +141,11 @@ fn provenance(s: &Scenario, template_file: Option<&Path>) -> Result<Provenance> 
         version: format!("ventrack {}", env!("CARGO_PKG_VERSION")),
         command_line: std::env::args().collect(),
         settings,
-        inputs: template_file.map(checksum).transpose()?.into_iter().collect(),
+        inputs: template_file
+            .map(checksum)
+            .transpose()?
+            .into_iter()
+            .collect(),
     })
 }
 
@@ -224,12 +228,7 @@ where
 /// Links a finished run's per-session meshes and boundaries, and moves its report, record and
 /// log, into the BIDS names; writes the series; removes the staging folder. `meshes` is the
 /// mesh file (relative to the staging folder) at every scan time, with its time.
-fn publish(
-    subject: &Subject,
-    staging: &Path,
-    dir: &Path,
-    meshes: &[(f64, String)],
-) -> Result<()> {
+fn publish(subject: &Subject, staging: &Path, dir: &Path, meshes: &[(f64, String)]) -> Result<()> {
     let sub = &subject.label;
     let mut series = Vec::new();
     let mut boundaries = Vec::new();
@@ -237,7 +236,11 @@ fn publish(
         let anat = dir.join(format!("ses-{}", ses.label)).join("anat");
         for (from, what, list) in [
             (mesh.clone(), "mesh.vtu", &mut series),
-            (format!("boundary_{t:03}.vtp"), "boundary.vtp", &mut boundaries),
+            (
+                format!("boundary_{t:03}.vtp"),
+                "boundary.vtp",
+                &mut boundaries,
+            ),
         ] {
             let to = session_file(&anat, sub, &ses.label, what);
             link(&staging.join(from), &to)?;
@@ -262,7 +265,9 @@ fn link(from: &Path, to: &Path) -> Result<()> {
     if std::fs::hard_link(from, to).is_ok() {
         return Ok(());
     }
-    std::fs::copy(from, to).map(|_| ()).map_err(|e| Error::io(from, e))
+    std::fs::copy(from, to)
+        .map(|_| ())
+        .map_err(|e| Error::io(from, e))
 }
 
 /// `path` relative to `dir`, with `/` separators (as `.pvd` files reference their parts).

@@ -61,11 +61,18 @@ pub fn curves(
             } else {
                 c.draw_series(LineSeries::new(pts.clone(), style))?
             };
-            let dashes = if s.dashed { vec![0, 8, 13, 22] } else { vec![0, 22] };
+            let dashes = if s.dashed {
+                vec![0, 8, 13, 22]
+            } else {
+                vec![0, 22]
+            };
             legend.label(s.label.clone()).legend(move |(x, y)| {
                 PathElement::new(dashes.iter().map(|d| (x + d, y)).collect::<Vec<_>>(), style)
             });
-            c.draw_series(pts.into_iter().map(|p| Circle::new(p, 3, style.color.filled())))?;
+            c.draw_series(
+                pts.into_iter()
+                    .map(|p| Circle::new(p, 3, style.color.filled())),
+            )?;
         }
         c.configure_series_labels()
             .background_style(WHITE.mix(0.85))
