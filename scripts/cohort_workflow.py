@@ -1,13 +1,15 @@
-"""The cohort workflow end to end on a synthetic BIDS dataset (issue: cohorts on Snakemake).
+"""The cohort workflow end to end on a synthetic BIDS dataset (outside CI; needs snakemake and
+snakemake-executor-plugin-slurm from scripts/requirements.txt).
 
 `ventrack phantom --bids` writes 3 subjects x 3 sessions with known truth; Snakemake runs
 `workflow/Snakefile` on it with 2 cores. Checked: every derivative name follows the BIDS entity
 rules; the cohort table's volumes (from the tracked mesh) are within 3% of the truth's; a rerun
-does nothing; touching one subject's scan reruns that subject (and the group) only; a
+does nothing; a changed scan of one subject reruns that subject (and the group) only; a
 deliberately broken subject fails alone while the others complete (--keep-going).
 """
 
 import csv
+import gzip
 import os
 import re
 import shutil
@@ -68,7 +70,9 @@ def check_volumes(root, out):
         err = (v - truth[key]) / truth[key]
         print(f"  {key[0]} {key[1]}: mesh {v:.3f} mL, truth {truth[key]:.3f} mL ({100 * err:+.2f}%)")
         worst = max(worst, abs(err))
-    assert worst <= 0.03, f"a volume differs from the truth by {100 * worst:.2f}% (> 3%)"
+    ok = worst <= 0.03
+    print(f"  worst volume error {100 * worst:.2f}%: {'PASS' if ok else 'FAIL'} (target 3%)")
+    return ok
 
 
 def main():
@@ -83,19 +87,23 @@ def main():
         assert r.returncode == 0, r.stdout + r.stderr
         print(f"cohort of 3 subjects x 3 sessions: {wall:.1f} s wall on 2 cores")
         check_names(out)
-        check_volumes(root, out)
+        volumes_ok = check_volumes(root, out)
         # The SLURM profile is valid (a dry run plans the same jobs).
         r = snakemake(work, config, "--workflow-profile", str(REPO / "workflow" / "profiles" / "slurm"), "--dry-run")
         assert r.returncode == 0, r.stdout + r.stderr
         # A rerun does nothing.
         r = snakemake(work, config, "--dry-run")
         assert r.returncode == 0 and "Nothing to be done" in r.stdout + r.stderr, r.stdout
-        # Touching one subject's scan reruns that subject and the group only.
+        # A changed scan of one subject reruns that subject and the group only. (Snakemake 9
+        # compares the content of small inputs: a touch that leaves a file as it was reruns
+        # nothing, so the scan is rewritten with another gzip level: same image, new bytes.)
         scan = next(root.glob("sub-02/ses-02/anat/*_T1w.nii.gz"))
-        os.utime(scan, None)
-        r = snakemake(work, config, "--dry-run", "--printshellcmds")
-        cmds = [l for l in (r.stdout + r.stderr).splitlines() if "participant --participant-label" in l]
-        assert len(cmds) == 1 and "--participant-label 02" in cmds[0], cmds
+        scan.write_bytes(gzip.compress(gzip.decompress(scan.read_bytes()), compresslevel=1))
+        r = snakemake(work, config, "--dry-run")
+        text = r.stdout + r.stderr
+        planned = re.findall(r"wildcards: subject=(\w+)", text)
+        rules = re.findall(r"^rule (\w+):", text, flags=re.M)
+        assert planned == ["02"] and sorted(rules) == ["all", "group", "participant"], text
         # A broken subject fails alone: the others complete.
         shutil.copytree(root / "sub-01", root / "sub-04")
         for p in sorted((root / "sub-04").rglob("sub-01*")):
@@ -110,6 +118,9 @@ def main():
         log = (out / "sub-04" / "log.txt").read_text()
         assert "not a NIfTI" in log or "sub-04_ses-02_T1w" in log, log
         print("broken subject sub-04 failed alone:", log.strip().splitlines()[-1])
+        print("cohort workflow: names, reruns, a broken subject, the SLURM profile: OK")
+        if not volumes_ok:
+            sys.exit("cohort workflow: the volumes miss the 3% target (see above)")
     print("cohort workflow: OK")
 
 
