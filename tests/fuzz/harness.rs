@@ -2,7 +2,7 @@
 //! (and small files made by the writers), mutated with a seeded ChaCha generator, so a run of
 //! N cases is the same on every machine. Each case is written to a file with the reader's
 //! extension and read in-process; a panic is a failure (allocation failures abort the
-//! process, which fails the run too). Used by `tests/fuzz_readers.rs` (a short run in the
+//! process, which fails the run too). Used by `tests/it/fuzz_readers.rs` (a short run in the
 //! test command) and `examples/fuzz.rs` (long runs outside CI).
 
 #![allow(dead_code)]

@@ -3,7 +3,7 @@
 //! annihilates linear functions, so the warped interior must be the affine image of the initial
 //! mesh up to rounding and the solver tolerance.
 
-mod common;
+use crate::common;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

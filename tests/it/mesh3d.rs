@@ -8,8 +8,7 @@ use ventrack::image::Volume;
 use ventrack::io::write_mask;
 use ventrack::meshing::{CSF, TISSUE};
 
-mod common;
-use common::{read3, s, ventrack};
+use crate::common::{read3, s, ventrack};
 
 fn data(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

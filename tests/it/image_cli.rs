@@ -6,8 +6,7 @@ use std::path::{Path, PathBuf};
 use ventrack::image::Volume;
 use ventrack::io::{read_volume, write_png, VolumeReadOptions as ReadOptions};
 
-mod common;
-use common::{s, ventrack};
+use crate::common::{s, ventrack};
 
 fn data(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

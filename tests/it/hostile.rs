@@ -8,8 +8,7 @@ use std::path::{Path, PathBuf};
 use ventrack::image::Volume;
 use ventrack::io::{read_volume, write_nifti, VolumeReadOptions};
 
-mod common;
-use common::{s, ventrack};
+use crate::common::{s, ventrack};
 
 /// Runs the binary and requires exit 2 with every one of `words` in the message.
 fn refused(args: &[&str], words: &[&str]) -> String {

@@ -7,8 +7,7 @@ use std::path::Path;
 use ventrack::image::Volume;
 use ventrack::io::write_mask;
 
-mod common;
-use common::{s, ventrack};
+use crate::common::{s, ventrack};
 
 fn ellipses(dims: [usize; 3], shapes: &[(f64, f64, f64, f64)]) -> Volume {
     let mut m = Volume::filled(dims, 0.0);

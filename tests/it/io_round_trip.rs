@@ -2,7 +2,7 @@
 //! read back equals the mesh written (points bit for bit, cells, regions, boundary ids), and the
 //! boundary written as a surface encloses the mesh's measure.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use ventrack::geometry::{Dim, Dimension, Mesh};

@@ -3,7 +3,7 @@
 //! so the test command gives the same result everywhere. No case may panic; the long runs are
 //! `cargo run --release --example fuzz` (see the README).
 
-#[path = "fuzz/harness.rs"]
+#[path = "../fuzz/harness.rs"]
 mod harness;
 
 use harness::{Length, Target};

@@ -1,7 +1,7 @@
 //! FEMWARP end to end: the reference annulus of the shared data (its hole rotated by 60
 //! degrees, as in the reference run), and the `ventrack warp` command line with its bad inputs.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

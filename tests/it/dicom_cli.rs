@@ -10,8 +10,7 @@ use dicom_object::meta::FileMetaTableBuilder;
 use dicom_object::InMemDicomObject;
 use ventrack::io::{read_volume, VolumeReadOptions as ReadOptions};
 
-mod common;
-use common::ventrack;
+use crate::common::ventrack;
 
 fn ds(values: &[f64]) -> PrimitiveValue {
     PrimitiveValue::Strs(values.iter().map(|v| format!("{v}")).collect())

@@ -8,8 +8,7 @@ use std::path::Path;
 
 use ventrack::geometry::Mesh;
 
-mod common;
-use common::{read3, s, ventrack};
+use crate::common::{read3, s, ventrack};
 
 /// The shared latitude-longitude sphere of radius `r` around `c` as points and triangles
 /// (counter-clockwise seen from outside).

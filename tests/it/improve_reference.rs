@@ -1,7 +1,7 @@
 //! Feasible Newton on the reference meshes reaches Mesquite 2.99's final objective
 //! (same objective, same stopping rule) to 1e-5 relative.
 
-mod common;
+use crate::common;
 
 use std::path::PathBuf;
 use ventrack::io::{read_mesh, AnyMesh, ReadOptions};

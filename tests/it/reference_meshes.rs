@@ -1,7 +1,7 @@
 //! The shipped reference meshes load as valid, positively oriented meshes whose
 //! prescribed vertices are the ones flagged `fixed`.
 
-mod common;
+use crate::common;
 
 use std::path::PathBuf;
 use ventrack::io::{read_mesh, AnyMesh, ReadOptions};

@@ -4,7 +4,7 @@
 //! for 150 degrees (worst q 12.94); ventrack must do at least as well, except that the worst q
 //! at 150 degrees with Newton alone is decided by rounding (see the test of that).
 
-mod common;
+use crate::common;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -1,0 +1,31 @@
+//! The integration tests, one binary: each module was a test file of its own. One binary links
+//! the library once instead of once per file, which keeps the release build small and fast.
+
+mod common;
+
+mod adapt_boundary;
+mod boundary_cli;
+mod carry;
+mod cli_fixes;
+mod dicom_cli;
+mod fuzz_readers;
+mod hostile;
+mod image_cli;
+mod improve_cli;
+mod improve_properties;
+mod improve_reference;
+mod improve_warp;
+mod io_bad_input;
+mod io_round_trip;
+mod mesh3d;
+mod mesh_cli;
+mod mesh_surface;
+mod meshing_surfaces;
+mod pipeline;
+mod reference_meshes;
+mod topology;
+mod track;
+mod tracking;
+mod wall_motion;
+mod warp;
+mod warp_affine;
