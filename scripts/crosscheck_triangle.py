@@ -53,7 +53,7 @@ def run_ventrack(exe, csv, area, split, tmp, tag):
     out = os.path.join(tmp, tag + ".vtu")
     rep = os.path.join(tmp, tag + ".json")
     cmd = [exe, "mesh", "--boundary", csv, "--out", out, "--report", rep, "-q",
-           "--min-angle", str(MIN_ANGLE), "--max-area", repr(float(area))]
+           "--min-angle", str(MIN_ANGLE), "--max-area", repr(float(area)), "--grade", "0"]
     if split:
         cmd.append("--split-boundary")
     subprocess.run(cmd, check=True)

@@ -881,24 +881,27 @@ where
 }
 
 /// The boundary of a mesh as a surface of its own (compact point numbering) and, per surface
-/// point, the mesh vertex it is: the 3D correspondence carries these points.
+/// point, the mesh vertex it is: the 3D correspondence carries these points. The points are in
+/// mesh vertex order, so that a run's boundary file lists the prescribed vertices in the order
+/// `ventrack warp --targets` reads them (as in 2D, where they are the mesh's first points).
 pub fn mesh_boundary<const D: usize>(mesh: &Mesh<D>) -> Result<(Surface<D>, Vec<u32>)>
 where
     Dim<D>: Dimension<D>,
 {
     let facets = mesh.boundary_facets();
     let mut local = vec![u32::MAX; mesh.n_points()];
-    let mut ids = Vec::new();
-    let mut points = Vec::new();
-    let mut out = Vec::with_capacity(facets.len());
     for &v in &facets {
-        if local[v as usize] == u32::MAX {
-            local[v as usize] = ids.len() as u32;
-            ids.push(v);
-            points.push(mesh.points[v as usize]);
-        }
-        out.push(local[v as usize]);
+        local[v as usize] = 0;
     }
+    let mut ids = Vec::new();
+    for (v, l) in local.iter_mut().enumerate() {
+        if *l == 0 {
+            *l = ids.len() as u32;
+            ids.push(v as u32);
+        }
+    }
+    let points = ids.iter().map(|&v| mesh.points[v as usize]).collect();
+    let out = facets.iter().map(|&v| local[v as usize]).collect();
     Ok((Surface::new(points, out)?, ids))
 }
 

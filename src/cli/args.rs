@@ -142,6 +142,72 @@ pub(crate) fn write_text(path: &Path, text: &str) -> Result<()> {
     crate::io::write_atomic(path, |w| w.write_all(text.as_bytes()))
 }
 
+/// What a command prints on standard output: its summary as text (the default), nothing
+/// (`-q`), or the summary as one JSON document (`--json`), the same two flags in every command
+/// that prints a table or figures.
+#[derive(Debug, Clone, Copy, Default, clap::Args)]
+pub struct Print {
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Print the summary as one JSON document on standard output and nothing else there
+    /// (field names as in the files ventrack writes).
+    #[arg(long, conflicts_with = "quiet")]
+    pub json: bool,
+}
+
+impl Print {
+    /// Whether the text summary is printed (neither `-q` nor `--json`).
+    pub fn text(&self) -> bool {
+        !(self.quiet || self.json)
+    }
+
+    /// With `--json`, prints the document `value()` makes (made only then).
+    pub fn json(&self, value: impl FnOnce() -> serde_json::Value) -> Result<()> {
+        if !self.json {
+            return Ok(());
+        }
+        let mut text = serde_json::to_string_pretty(&value())
+            .map_err(|e| Error::Failed(format!("cannot encode the JSON summary: {e}")))?;
+        text.push('\n');
+        print_out(&text)
+    }
+}
+
+/// Prints to stdout; a closed pipe (`| head`) ends the output quietly instead of panicking.
+pub(crate) fn print_out(text: &str) -> Result<()> {
+    use std::io::Write;
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(Error::io("<stdout>", e)),
+        _ => Ok(()),
+    }
+}
+
+/// A CSV table that ventrack wrote (a header line, then rows) as a JSON array of objects under
+/// the same column names: integers and numbers as numbers (`{:e}` text round-trips exactly),
+/// `NaN` and empty cells as null, anything else as text.
+pub(crate) fn csv_rows_json(csv: &str) -> serde_json::Value {
+    let mut lines = csv.lines().filter(|l| !l.trim().is_empty());
+    let header: Vec<&str> = lines.next().map_or(Vec::new(), |h| h.split(',').collect());
+    let cell = |text: &str| -> serde_json::Value {
+        let text = text.trim();
+        if let Ok(i) = text.parse::<i64>() {
+            return i.into();
+        }
+        match text.parse::<f64>() {
+            Ok(x) if x.is_finite() => x.into(),
+            Ok(_) => serde_json::Value::Null,
+            Err(_) if text.is_empty() => serde_json::Value::Null,
+            Err(_) => text.into(),
+        }
+    };
+    let rows = lines.map(|line| {
+        let object = header.iter().zip(line.split(','));
+        serde_json::Value::Object(object.map(|(k, v)| (k.to_string(), cell(v))).collect())
+    });
+    serde_json::Value::Array(rows.collect())
+}
+
 /// Chan-Vese options, shared by `segment` and `boundary`; the defaults are
 /// [`ChanVeseParams::default`]'s.
 #[derive(Debug, Clone, clap::Args)]
@@ -231,5 +297,18 @@ mod tests {
         assert_eq!(parse_seed("3,4").unwrap(), [3, 4, 0]);
         assert!(parse_seed("3").is_err());
         assert!(parse_seed("a,b").unwrap_err().starts_with("'a'"));
+    }
+
+    #[test]
+    fn csv_rows_keep_names_and_exact_numbers() {
+        let x = 0.1f64 + 0.2;
+        let v = csv_rows_json(&format!("step,to,max,name\n3,{x:e},NaN,a b\n"));
+        let row = &v[0];
+        assert_eq!(row["step"], 3);
+        assert!(row["step"].is_i64());
+        assert_eq!(row["to"].as_f64(), Some(x));
+        assert!(row["max"].is_null());
+        assert_eq!(row["name"], "a b");
+        assert_eq!(v.as_array().map(Vec::len), Some(1));
     }
 }

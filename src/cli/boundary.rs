@@ -58,8 +58,8 @@ pub struct Args {
     /// Voxel size sx,sy[,sz] in mm for formats that carry none (PNG, TIFF); default 1.
     #[arg(long, value_parser = parse_spacing)]
     pub spacing: Option<[f64; 3]>,
-    /// Images: mean filter size before thresholding.
-    #[arg(long, value_name = "K")]
+    /// Images: mean filter size before thresholding (`--mean K` as in `ventrack filter`).
+    #[arg(long, visible_alias = "mean", value_name = "K")]
     pub filter: Option<usize>,
     /// Images: threshold (default Otsu's); ventricles at or below it unless --above.
     #[arg(long)]
@@ -77,9 +77,10 @@ pub struct Args {
     /// Correspondence: largest distance of a vertex to the target boundary, in voxels.
     #[arg(long, default_value_t = CarryParams::default().tolerance)]
     pub tolerance: f64,
-    /// Print nothing but errors.
-    #[arg(long, short)]
-    pub quiet: bool,
+    /// `-q`, `--json`: one row per time (vertices, components, the evolution and the
+    /// carry's residual, named as in a run's `quality.json`).
+    #[command(flatten)]
+    pub print: super::args::Print,
     /// Replace the results of an earlier run in the output folder.
     #[arg(long)]
     pub force: bool,
@@ -178,30 +179,96 @@ where
     Dim<D>: Dimension<D> + Contour<D>,
 {
     let first = sample::<D>(a, contour(a, phis, 0)?, &phis[0].0)?;
-    let mut lines = vec![format!(
-        "time 0 ({}, {}): {} components, {} vertices",
-        a.inputs[0].display(),
-        phis[0].1,
-        first.components().1,
-        first.points.len()
-    )];
+    let mut rows = vec![TimeSummary::new(a, phis, 0, &first)];
     let mut surfaces = vec![first];
     for t in 1..phis.len() {
-        let (s, line) = match a.method {
+        let (s, row) = match a.method {
             Method::NormalFlow => carry_to(a, phis, &surfaces[t - 1], t)?,
             Method::Stride => stride_at(a, phis, &surfaces[0], t)?,
         };
-        lines.push(line);
+        rows.push(row);
         surfaces.push(s);
     }
     write_surfaces(&a.out, &surfaces)?;
-    if !a.quiet {
-        for l in lines {
-            println!("{l}");
+    a.print.json(|| {
+        serde_json::json!({
+            "dimension": D,
+            "output": a.out.display().to_string(),
+            "times": rows,
+        })
+    })?;
+    if a.print.text() {
+        for r in &rows {
+            println!("{}", r.line());
         }
         println!("-> {}", a.out.display());
     }
     Ok(())
+}
+
+/// What one time gave: its boundary's size and, for a carried time, the evolution and the
+/// carry (the names of a run's `quality.json` time rows where they mean the same).
+#[derive(Debug, serde::Serialize)]
+struct TimeSummary {
+    /// Index of the time (0 is the first).
+    index: usize,
+    /// The input of this time.
+    file: String,
+    /// How its level set was made: mask, threshold or Chan-Vese.
+    source: &'static str,
+    /// Connected components of the boundary.
+    components: usize,
+    /// Boundary vertices.
+    vertices: usize,
+    /// Iterations of the constant-speed evolution from the previous time.
+    evolution_iterations: Option<usize>,
+    /// Symmetric difference (voxels) at the start and the end of the evolution.
+    symmetric_difference: Option<[usize; 2]>,
+    /// Largest distance of a carried vertex to this time's boundary (voxels).
+    carried_max_residual_voxels: Option<f64>,
+    /// How much less even the carried spacing became.
+    carried_spacing_ratio: Option<f64>,
+}
+
+impl TimeSummary {
+    /// The row of time `t` with boundary `s`, before any evolution figures.
+    fn new<const D: usize>(a: &Args, phis: &[TimeLevelSet], t: usize, s: &Surface<D>) -> Self
+    where
+        Dim<D>: Dimension<D>,
+    {
+        TimeSummary {
+            index: t,
+            file: a.inputs[t].display().to_string(),
+            source: phis[t].1,
+            components: s.components().1,
+            vertices: s.points.len(),
+            evolution_iterations: None,
+            symmetric_difference: None,
+            carried_max_residual_voxels: None,
+            carried_spacing_ratio: None,
+        }
+    }
+
+    /// The row as a line of text.
+    fn line(&self) -> String {
+        let mut l = format!(
+            "time {} ({}, {}): {} components, {} vertices",
+            self.index, self.file, self.source, self.components, self.vertices
+        );
+        if let (Some(n), Some([d0, d1])) = (self.evolution_iterations, self.symmetric_difference) {
+            let _ = write!(
+                l,
+                "; evolution {n} iterations (symmetric difference {d0} -> {d1} voxels)"
+            );
+        }
+        if let (Some(r), Some(q)) = (self.carried_max_residual_voxels, self.carried_spacing_ratio) {
+            let _ = write!(
+                l,
+                "; carried, max residual {r:.4} voxels, spacing ratio {q:.3}"
+            );
+        }
+        l
+    }
 }
 
 /// The zero contour of time `t`'s level set.
@@ -233,13 +300,13 @@ where
 }
 
 /// Normal flow: evolves the previous time's level set to time `t`'s (for the iteration count)
-/// and carries the previous vertices onto time `t`'s boundary; with the summary line.
+/// and carries the previous vertices onto time `t`'s boundary; with its summary row.
 fn carry_to<const D: usize>(
     a: &Args,
     phis: &[TimeLevelSet],
     prev: &Surface<D>,
     t: usize,
-) -> Result<(Surface<D>, String)>
+) -> Result<(Surface<D>, TimeSummary)>
 where
     Dim<D>: Dimension<D> + Contour<D>,
 {
@@ -258,29 +325,22 @@ where
     path.push(&phis[t].0);
     let c = boundary::follow(prev, &phis[t - 1].0, &path, &params)
         .map_err(|e| e.in_file(&a.inputs[t]))?;
-    let line = format!(
-        "time {t} ({}, {}): evolution {} iterations (symmetric difference {} -> {} voxels); {} \
-         vertices carried, max residual {:.4} voxels, spacing ratio {:.3}",
-        a.inputs[t].display(),
-        phis[t].1,
-        r.iterations,
-        r.history[0],
-        r.history[r.iterations],
-        c.surface.points.len(),
-        c.max_residual,
-        c.spacing_ratio
-    );
-    Ok((c.surface, line))
+    let mut row = TimeSummary::new(a, phis, t, &c.surface);
+    row.evolution_iterations = Some(r.iterations);
+    row.symmetric_difference = Some([r.history[0], r.history[r.iterations]]);
+    row.carried_max_residual_voxels = Some(c.max_residual);
+    row.carried_spacing_ratio = Some(c.spacing_ratio);
+    Ok((c.surface, row))
 }
 
 /// The stride rule at time `t`: its contour sampled like time 0's, which it must match in
-/// vertex and component counts; with the summary line.
+/// vertex and component counts; with its summary row.
 fn stride_at<const D: usize>(
     a: &Args,
     phis: &[TimeLevelSet],
     first: &Surface<D>,
     t: usize,
-) -> Result<(Surface<D>, String)>
+) -> Result<(Surface<D>, TimeSummary)>
 where
     Dim<D>: Dimension<D> + Contour<D>,
 {
@@ -297,12 +357,8 @@ where
             ),
         ));
     }
-    let line = format!(
-        "time {t} ({}): {} vertices",
-        a.inputs[t].display(),
-        s.points.len()
-    );
-    Ok((s, line))
+    let row = TimeSummary::new(a, phis, t, &s);
+    Ok((s, row))
 }
 
 /// Writes every time's `boundary_TTT.csv` and `.vtp`, and the movement between consecutive

@@ -6,8 +6,7 @@ use super::fields::inverse_mean_ratio;
 use crate::geometry::{Dim, Dimension, Mesh};
 use crate::io::{read_mesh, write_legacy_vtk, write_vtu, AnyMesh, ReadOptions};
 use crate::quality::{
-    objective, objective_all_cells, ImproveOptions, ImproveReport, Improver, Method, QualityStats,
-    Termination,
+    objective_all_cells, ImproveOptions, ImproveReport, Improver, Method, QualityStats, Termination,
 };
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
@@ -35,9 +34,9 @@ pub struct Args {
     /// What --tol applies to: relative, or Mesquite's successive-improvement.
     #[arg(long, value_enum, default_value_t)]
     pub stop: crate::quality::StoppingRule,
-    /// Print nothing but errors.
-    #[arg(long, short)]
-    pub quiet: bool,
+    /// `-q`, `--json`: the before/after table as JSON.
+    #[command(flatten)]
+    pub print: super::args::Print,
 }
 
 /// Parses `--method` with the library's message for an unknown name.
@@ -101,13 +100,13 @@ where
     Dim<D>: Dimension<D>,
 {
     let before = QualityStats::of(&mesh);
-    let f_before = (objective(&mesh), objective_all_cells(&mesh));
+    let f_before = objective_all_cells(&mesh);
     let free = (0..mesh.n_points())
         .filter(|&p| !mesh.is_prescribed(p))
         .count();
     let t = Instant::now();
     let report = if free == 0 {
-        if !args.quiet {
+        if args.print.text() {
             println!(
                 "{}: every vertex is prescribed: nothing to do; the mesh is written unchanged",
                 args.input.display()
@@ -126,62 +125,151 @@ where
         Kind::Vtu => write_vtu(&args.output, &mesh, &fields)?,
         Kind::Vtk => write_legacy_vtk(&args.output, &mesh, &fields)?,
     }
-    if args.quiet {
-        return Ok(());
+    let summary = Summary {
+        free,
+        before,
+        after,
+        f_before,
+        f_after: objective_all_cells(&mesh),
+        report,
+        seconds,
+    };
+    args.print.json(|| summary.json(args, &mesh))?;
+    if args.print.text() {
+        summary.print(args, &mesh);
     }
-    println!(
-        "{}: {} vertices ({free} free), {} cells, {D}D",
-        args.input.display(),
-        mesh.n_points(),
-        mesh.n_cells()
-    );
-    println!("| mesh | min | avg | rms | max | std | inverted |");
-    println!("|---|---|---|---|---|---|---|");
-    println!("| before | {} | {} |", before.table_row(), before.inverted);
-    println!("| after | {} | {} |", after.table_row(), after.inverted);
-    if let Some(u) = &report.untangle {
-        println!(
-            "untangle: {} -> {} inverted cells in {} sweeps",
-            u.inverted_before, u.inverted_after, u.sweeps
-        );
-    }
-    if let Some(n) = &report.newton {
-        let why = match n.termination {
-            Termination::Converged => "converged",
-            Termination::SmallGradient => "small gradient",
-            Termination::IterationLimit => "iteration limit",
-            Termination::LineSearchFailed => "no acceptable step",
-            Termination::NothingToDo => "nothing to do",
-        };
-        let f_all = objective_all_cells(&mesh);
-        println!(
-            "feasible Newton: f (cells with a free vertex, n = {}) {:.7} -> {:.7}; f (all cells) {} -> {} (after every stage); {} iterations ({} CG, {} gradient steps), {why}",
-            n.cells,
-            n.f_before,
-            n.f_after,
-            fmt_opt(f_before.1),
-            fmt_opt(f_all),
-            n.iterations,
-            n.cg_iterations,
-            n.gradient_steps,
-        );
-    } else {
-        let _ = f_before.0;
-    }
-    if let Some(p) = &report.pattern_search {
-        println!(
-            "pattern search: worst q (cells with a free vertex) {:.4} -> {:.4}; avg q {:.5} -> {:.5} ({:+.2e}); {} passes, {} moves",
-            p.worst_before,
-            p.worst_after,
-            p.avg_before,
-            p.avg_after,
-            p.avg_after - p.avg_before,
-            p.passes,
-            p.moves
-        );
-    }
-    println!("time: {seconds:.3} s; written {}", args.output.display());
     Ok(())
+}
+
+/// What `improve` did, for the table or its JSON.
+struct Summary {
+    /// Free vertices.
+    free: usize,
+    /// Quality before.
+    before: QualityStats,
+    /// Quality after.
+    after: QualityStats,
+    /// The objective over all cells before (undefined with an inverted cell).
+    f_before: Option<f64>,
+    /// The objective over all cells after every stage.
+    f_after: Option<f64>,
+    /// What each stage did.
+    report: ImproveReport,
+    /// Time of the improvement.
+    seconds: f64,
+}
+
+/// Why feasible Newton stopped, in words.
+fn termination(t: Termination) -> &'static str {
+    match t {
+        Termination::Converged => "converged",
+        Termination::SmallGradient => "small gradient",
+        Termination::IterationLimit => "iteration limit",
+        Termination::LineSearchFailed => "no acceptable step",
+        Termination::NothingToDo => "nothing to do",
+    }
+}
+
+impl Summary {
+    /// The summary as JSON: `before` and `after` as `quality`'s `stats` (the field names of
+    /// `quality.json`), then each stage.
+    fn json<const D: usize>(&self, args: &Args, mesh: &Mesh<D>) -> serde_json::Value
+    where
+        Dim<D>: Dimension<D>,
+    {
+        let r = &self.report;
+        serde_json::json!({
+            "file": args.input.display().to_string(),
+            "output": args.output.display().to_string(),
+            "dimension": D,
+            "points": mesh.n_points(),
+            "free": self.free,
+            "cells": mesh.n_cells(),
+            "before": self.before,
+            "after": self.after,
+            "objective_before": self.f_before,
+            "objective_after": self.f_after,
+            "untangle": r.untangle.as_ref().map(|u| serde_json::json!({
+                "inverted_before": u.inverted_before,
+                "inverted_after": u.inverted_after,
+                "sweeps": u.sweeps,
+            })),
+            "newton": r.newton.as_ref().map(|n| serde_json::json!({
+                "cells": n.cells,
+                "f_before": n.f_before,
+                "f_after": n.f_after,
+                "iterations": n.iterations,
+                "cg_iterations": n.cg_iterations,
+                "gradient_steps": n.gradient_steps,
+                "termination": termination(n.termination),
+            })),
+            "pattern_search": r.pattern_search.as_ref().map(|p| serde_json::json!({
+                "worst_before": p.worst_before,
+                "worst_after": p.worst_after,
+                "avg_before": p.avg_before,
+                "avg_after": p.avg_after,
+                "passes": p.passes,
+                "moves": p.moves,
+            })),
+            "seconds": self.seconds,
+        })
+    }
+
+    /// The summary as the paper's table and a line per stage.
+    fn print<const D: usize>(&self, args: &Args, mesh: &Mesh<D>)
+    where
+        Dim<D>: Dimension<D>,
+    {
+        let (before, after, free) = (&self.before, &self.after, self.free);
+        println!(
+            "{}: {} vertices ({free} free), {} cells, {D}D",
+            args.input.display(),
+            mesh.n_points(),
+            mesh.n_cells()
+        );
+        println!("| mesh | min | avg | rms | max | std | inverted |");
+        println!("|---|---|---|---|---|---|---|");
+        println!("| before | {} | {} |", before.table_row(), before.inverted);
+        println!("| after | {} | {} |", after.table_row(), after.inverted);
+        let report = &self.report;
+        if let Some(u) = &report.untangle {
+            println!(
+                "untangle: {} -> {} inverted cells in {} sweeps",
+                u.inverted_before, u.inverted_after, u.sweeps
+            );
+        }
+        if let Some(n) = &report.newton {
+            println!(
+                "feasible Newton: f (cells with a free vertex, n = {}) {:.7} -> {:.7}; f (all cells) {} -> {} (after every stage); {} iterations ({} CG, {} gradient steps), {}",
+                n.cells,
+                n.f_before,
+                n.f_after,
+                fmt_opt(self.f_before),
+                fmt_opt(self.f_after),
+                n.iterations,
+                n.cg_iterations,
+                n.gradient_steps,
+                termination(n.termination),
+            );
+        }
+        if let Some(p) = &report.pattern_search {
+            println!(
+                "pattern search: worst q (cells with a free vertex) {:.4} -> {:.4}; avg q {:.5} -> {:.5} ({:+.2e}); {} passes, {} moves",
+                p.worst_before,
+                p.worst_after,
+                p.avg_before,
+                p.avg_after,
+                p.avg_after - p.avg_before,
+                p.passes,
+                p.moves
+            );
+        }
+        println!(
+            "time: {:.3} s; written {}",
+            self.seconds,
+            args.output.display()
+        );
+    }
 }
 
 fn fmt_opt(v: Option<f64>) -> String {

@@ -84,9 +84,10 @@ pub struct Args {
     #[arg(long)]
     pub size: Option<f64>,
     /// Grading: the edge length grows by G per unit of distance from the boundary (0:
-    /// uniform). In 3D the lattice coarsens by octree levels inside the domain.
-    #[arg(long, default_value_t = TriangulateOptions::default().grade)]
-    pub grade: f64,
+    /// uniform). In 3D the lattice coarsens by octree levels inside the domain. Default: a
+    /// scenario's `[mesh] grade`, 0.3 in 2D and 0 (the uniform lattice) in 3D.
+    #[arg(long, value_name = "G")]
+    pub grade: Option<f64>,
     /// Ventricles as holes or as a CSF region (`cavity`, the 3D name, is the same as `holes`).
     #[arg(long, value_enum, default_value_t = TriangulateOptions::default().regions)]
     pub regions: RegionMode,
@@ -111,9 +112,9 @@ pub struct Args {
     /// Also write the report (counts, quality, time; in 2D the small-angle cells) as JSON.
     #[arg(long)]
     pub report: Option<PathBuf>,
-    /// No summary on standard output.
-    #[arg(long, short)]
-    pub quiet: bool,
+    /// `-q`: no summary on standard output; `--json`: the summary as the `--report` JSON.
+    #[command(flatten)]
+    pub print: super::args::Print,
     /// Replace an existing output.
     #[arg(long)]
     pub force: bool,
@@ -209,6 +210,14 @@ fn write_report(path: &Path, json: &serde_json::Value) -> Result<()> {
     std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
 }
 
+/// The report: written to `--report`, printed with `--json`.
+fn summary(args: &Args, json: &serde_json::Value) -> Result<()> {
+    if let Some(path) = &args.report {
+        write_report(path, json)?;
+    }
+    args.print.json(|| json.clone())
+}
+
 /// The quality statistics with the angle range filled in even when cells are inverted
 /// (QualityStats leaves the angles to the caller then).
 fn stats_with_angles<const D: usize>(mesh: &Mesh<D>) -> QualityStats
@@ -263,10 +272,9 @@ pub fn run(args: Args) -> Result<()> {
             return Err(Error::BadInput(format!("--size {h} must be positive")));
         }
     }
-    if !(args.grade >= 0.0 && args.grade.is_finite()) {
+    if let Some(g) = args.grade.filter(|g| !(*g >= 0.0 && g.is_finite())) {
         return Err(Error::BadInput(format!(
-            "--grade {} must be a non-negative number",
-            args.grade
+            "--grade {g} must be a non-negative number"
         )));
     }
     match read_input(&args.boundary, args.spacing)? {
@@ -304,6 +312,15 @@ pub fn run(args: Args) -> Result<()> {
     }
 }
 
+/// The grading in dimension `dim`: `--grade`, else the scenario's default for `dim`.
+fn grade(args: &Args, dim: usize) -> f64 {
+    let config = crate::pipeline::MeshConfig {
+        grade: args.grade,
+        ..Default::default()
+    };
+    config.grade(dim)
+}
+
 /// Counts of small-angle cells by cause, for the summary.
 fn cause_counts(r: &TriangulateReport) -> [(&'static str, usize); 5] {
     let mut c = [
@@ -338,7 +355,7 @@ fn run_2d(args: &Args, mut surface: Surface<2>) -> Result<()> {
         max_area: args
             .max_area
             .or(args.size.map(TriangulateOptions::area_for_size)),
-        grade: args.grade,
+        grade: grade(args, 2),
         regions: args.regions,
         split_boundary: args.split_boundary,
         max_vertices: args.max_vertices.unwrap_or(defaults.max_vertices),
@@ -350,24 +367,22 @@ fn run_2d(args: &Args, mut surface: Surface<2>) -> Result<()> {
     let stats = stats_with_angles(mesh);
     write_mesh(&args.out, mesh)?;
     let causes = cause_counts(&report);
-    if let Some(path) = &args.report {
-        let json = serde_json::json!({
-            "dimension": 2,
-            "vertices": mesh.n_points(),
-            "cells": mesh.n_cells(),
-            "input_points": report.input_points,
-            "boundary_steiner": report.boundary_steiner.len(),
-            "splits": report.splits,
-            "passes": report.passes,
-            "all_prescribed": report.all_prescribed.len(),
-            "size": report.size,
-            "seconds": seconds,
-            "quality": stats,
-            "small_angles": causes.iter().map(|(k, v)| (k.to_string(), *v)).collect::<std::collections::BTreeMap<_, _>>(),
-        });
-        write_report(path, &json)?;
-    }
-    if !args.quiet {
+    let json = serde_json::json!({
+        "dimension": 2,
+        "vertices": mesh.n_points(),
+        "cells": mesh.n_cells(),
+        "input_points": report.input_points,
+        "boundary_steiner": report.boundary_steiner.len(),
+        "splits": report.splits,
+        "passes": report.passes,
+        "all_prescribed": report.all_prescribed.len(),
+        "size": report.size,
+        "seconds": seconds,
+        "quality": stats,
+        "small_angles": causes.iter().map(|(k, v)| (k.to_string(), *v)).collect::<std::collections::BTreeMap<_, _>>(),
+    });
+    summary(args, &json)?;
+    if args.print.text() {
         let mut out = std::io::stdout().lock();
         let _ = writeln!(
             out,
@@ -458,7 +473,7 @@ fn run_3d(args: &Args, input: Input) -> Result<()> {
     let opts = StuffingOptions {
         size,
         split_prescribed: !args.no_split,
-        grade: args.grade,
+        grade: grade(args, 3),
         ..Default::default()
     };
     let t0 = Instant::now();
@@ -494,20 +509,18 @@ fn run_3d(args: &Args, input: Input) -> Result<()> {
     let stats = stats_with_angles(&mesh);
     write_mesh(&args.out, &mesh)?;
     let all_prescribed = meshing::count_all_prescribed(&mesh);
-    if let Some(path) = &args.report {
-        let json = serde_json::json!({
-            "dimension": 3,
-            "vertices": mesh.n_points(),
-            "cells": mesh.n_cells(),
-            "boundary_vertices": mesh.prescribed().len(),
-            "all_prescribed": all_prescribed,
-            "size": size,
-            "seconds": seconds,
-            "quality": stats,
-        });
-        write_report(path, &json)?;
-    }
-    if !args.quiet {
+    let json = serde_json::json!({
+        "dimension": 3,
+        "vertices": mesh.n_points(),
+        "cells": mesh.n_cells(),
+        "boundary_vertices": mesh.prescribed().len(),
+        "all_prescribed": all_prescribed,
+        "size": size,
+        "seconds": seconds,
+        "quality": stats,
+    });
+    summary(args, &json)?;
+    if args.print.text() {
         // The crosscheck script reads the stuffing time from "..., T s;".
         println!(
             "{}: {} tetrahedra, {} points ({} on the boundary), size {size}, {seconds:.2} s; \

@@ -28,7 +28,7 @@ pub struct Args {
     #[arg(long)]
     pub brain: Option<PathBuf>,
     /// Output folder (created; must be empty or absent unless --force).
-    #[arg(long, required_unless_present = "bids")]
+    #[arg(short, long, required_unless_present = "bids")]
     pub out: Option<PathBuf>,
     /// Instead: write a synthetic BIDS dataset into this new folder (3 subjects x 3 sessions
     /// from the shipped template crop, sessions.tsv with acq_time, true masks and volumes under
@@ -87,9 +87,9 @@ pub struct Args {
     /// own rim pushed along, as before partial volume).
     #[arg(long, default_value_t = PhantomParams::default().supersample)]
     pub supersample: usize,
-    /// Print nothing but errors.
-    #[arg(long, short)]
-    pub quiet: bool,
+    /// `-q`, `--json`: the rows of `truth.csv` (its column names) and the intensity levels.
+    #[command(flatten)]
+    pub print: super::args::Print,
 }
 
 /// The files of a series run (clap requires them unless `--bids`).
@@ -145,7 +145,7 @@ pub fn run(a: Args) -> Result<()> {
             "    <DataSet timestep=\"{t}\" part=\"0\" file=\"{vti}\"/>"
         );
         csv.push_str(&truth_row(t, s));
-        if !a.quiet {
+        if a.print.text() {
             println!(
                 "t{t}: ventricles {:.3} {unit} (partial volume {:.3}), brain {:.3} {unit}, rotation {:.3} deg",
                 s.ventricle_measure,
@@ -156,7 +156,7 @@ pub fn run(a: Args) -> Result<()> {
         }
     }
     pvd.push_str("  </Collection>\n</VTKFile>\n");
-    if let (Some(s), false) = (scans.first(), a.quiet) {
+    if let (Some(s), true) = (scans.first(), a.print.text()) {
         println!(
             "levels: CSF {:.2}, tissue around the ventricles {:.2}, halfway {:.2}",
             s.csf,
@@ -166,10 +166,15 @@ pub fn run(a: Args) -> Result<()> {
     }
     write_text(&f.out.join("truth.csv"), &csv)?;
     write_text(&f.out.join("truth.pvd"), &pvd)?;
-    if !a.quiet {
+    if a.print.text() {
         println!("{} times written to {}", scans.len(), f.out.display());
     }
-    Ok(())
+    a.print.json(|| {
+        serde_json::json!({
+            "output": f.out.display().to_string(),
+            "times": super::args::csv_rows_json(&csv),
+        })
+    })
 }
 
 /// The noise model of `--noise` and `--sigma`.
@@ -301,7 +306,14 @@ fn bids_dataset(out: &Path, a: &Args) -> Result<()> {
         ..Default::default()
     };
     crate::bids::write_phantom_dataset(&crop, out, &d)?;
-    if !a.quiet {
+    a.print.json(|| {
+        serde_json::json!({
+            "output": out.display().to_string(),
+            "subjects": d.subjects,
+            "sessions": d.sessions,
+        })
+    })?;
+    if a.print.text() {
         println!(
             "{} subjects x {} sessions written to {} (truth under derivatives/truth/)",
             d.subjects,

@@ -14,9 +14,6 @@ use std::path::{Path, PathBuf};
 pub struct Args {
     /// The mesh (.vtu, .vtk or .vtk.gz).
     pub mesh: PathBuf,
-    /// Print JSON instead of the table.
-    #[arg(long)]
-    pub json: bool,
     /// Draw the histogram of the inverse mean ratio into this PNG file.
     #[arg(long, value_name = "OUT.png")]
     pub histogram: Option<PathBuf>,
@@ -29,9 +26,10 @@ pub struct Args {
     /// Replace existing outputs (`--write`, `--histogram`).
     #[arg(long)]
     pub force: bool,
-    /// Print nothing but errors (with `--write` or `--histogram`: only write).
-    #[arg(long, short)]
-    pub quiet: bool,
+    /// `-q`: with `--write` or `--histogram`, only write (alone, the table is still printed:
+    /// it is the command's one output); `--json`: the statistics as JSON.
+    #[command(flatten)]
+    pub print: super::args::Print,
 }
 
 /// Runs `ventrack quality`.
@@ -66,32 +64,21 @@ where
         let name = args.mesh.file_name().unwrap_or_default().to_string_lossy();
         crate::report::quality_histogram(png, &s.histogram, &name)?;
     }
-    if args.quiet && (args.write.is_some() || args.histogram.is_some()) {
+    if args.print.quiet && (args.write.is_some() || args.histogram.is_some()) {
         return Ok(());
     }
-    if args.json {
-        let v = serde_json::json!({
-            "file": args.mesh.display().to_string(),
-            "dimension": D,
-            "points": mesh.n_points(),
-            "stats": s,
-            "histogram_edges": HISTOGRAM_EDGES,
-        });
-        let mut text =
-            serde_json::to_string_pretty(&v).map_err(|e| Error::Failed(e.to_string()))?;
-        text.push('\n');
-        print_out(&text)
+    if args.print.json {
+        args.print.json(|| {
+            serde_json::json!({
+                "file": args.mesh.display().to_string(),
+                "dimension": D,
+                "points": mesh.n_points(),
+                "stats": s,
+                "histogram_edges": HISTOGRAM_EDGES,
+            })
+        })
     } else {
-        print_out(&table(&args.mesh, D, mesh.n_points(), &s))
-    }
-}
-
-/// Prints to stdout; a closed pipe (`| head`) ends the output quietly instead of panicking.
-fn print_out(text: &str) -> Result<()> {
-    use std::io::Write;
-    match std::io::stdout().lock().write_all(text.as_bytes()) {
-        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(Error::io("<stdout>", e)),
-        _ => Ok(()),
+        super::args::print_out(&table(&args.mesh, D, mesh.n_points(), &s))
     }
 }
 

@@ -33,9 +33,9 @@ pub struct Args {
     /// Voxel size sx,sy[,sz] in mm for formats that carry none (PNG, TIFF); default 1.
     #[arg(long, value_parser = parse_spacing)]
     pub spacing: Option<[f64; 3]>,
-    /// Print nothing but errors.
-    #[arg(long, short)]
-    pub quiet: bool,
+    /// `-q`, `--json`: the transform and the fit as the `--transform` JSON.
+    #[command(flatten)]
+    pub print: super::args::Print,
     /// Replace an existing output.
     #[arg(long)]
     pub force: bool,
@@ -47,6 +47,7 @@ pub fn run(a: Args) -> Result<()> {
     super::args::refuse_existing(&a.out, a.force)?;
     if let Some(t) = &a.transform {
         check_not_input(t, &[&a.fixed, &a.moving])?;
+        super::args::refuse_existing(t, a.force)?;
     }
     let opts = ReadOptions { spacing: a.spacing };
     let fixed = io::read_volume(&a.fixed, &opts)?;
@@ -72,24 +73,25 @@ pub fn run(a: Args) -> Result<()> {
     io::write_volume(&a.out, &out, "image")?;
     let t = &r.transform;
     let m = &t.matrix;
+    let json = serde_json::json!({
+        "maps": "fixed world point x to moving world point M (x - c) + c + t",
+        "kind": if a.affine { "affine" } else { "rigid" },
+        "matrix": [[m[(0, 0)], m[(0, 1)], m[(0, 2)]], [m[(1, 0)], m[(1, 1)], m[(1, 2)]], [m[(2, 0)], m[(2, 1)], m[(2, 2)]]],
+        "center": [t.center.x, t.center.y, t.center.z],
+        "translation": [t.translation.x, t.translation.y, t.translation.z],
+        "rotation_deg": t.angle_deg(),
+        "mse_before": r.mse_before,
+        "mse_after": r.mse_after,
+        "iterations": r.iterations,
+        "levels": r.levels,
+    });
     if let Some(p) = &a.transform {
-        let json = serde_json::json!({
-            "maps": "fixed world point x to moving world point M (x - c) + c + t",
-            "kind": if a.affine { "affine" } else { "rigid" },
-            "matrix": [[m[(0, 0)], m[(0, 1)], m[(0, 2)]], [m[(1, 0)], m[(1, 1)], m[(1, 2)]], [m[(2, 0)], m[(2, 1)], m[(2, 2)]]],
-            "center": [t.center.x, t.center.y, t.center.z],
-            "translation": [t.translation.x, t.translation.y, t.translation.z],
-            "rotation_deg": t.angle_deg(),
-            "mse_before": r.mse_before,
-            "mse_after": r.mse_after,
-            "iterations": r.iterations,
-            "levels": r.levels,
-        });
         let text = serde_json::to_string_pretty(&json)
             .map_err(|e| Error::Failed(format!("JSON encoding failed: {e}")))?;
         write_text(p, &(text + "\n"))?;
     }
-    if !a.quiet {
+    a.print.json(|| json.clone())?;
+    if a.print.text() {
         println!(
             "rotation {:.4} deg, translation {:.4} {:.4} {:.4} mm, centre {:.3} {:.3} {:.3}",
             t.angle_deg(),

@@ -23,8 +23,9 @@ pub struct Args {
     /// Voxel size sx,sy[,sz] in mm for formats that carry none (PNG, TIFF); default 1.
     #[arg(long, value_parser = parse_spacing)]
     pub spacing: Option<[f64; 3]>,
-    /// Mean ("mask") filter of size K x K (x K) before thresholding (the paper used 3, 4, 6).
-    #[arg(long, value_name = "K")]
+    /// Mean ("mask") filter of size K x K (x K) before thresholding (the paper used 3, 4, 6);
+    /// `--mean K` as in `ventrack filter`, `filter` as in a scenario.
+    #[arg(long, visible_alias = "mean", value_name = "K")]
     pub filter: Option<usize>,
     /// Median filter of size K x K (x K), applied before the mean filter if both are given.
     #[arg(long, value_name = "K")]
@@ -67,9 +68,10 @@ pub struct Args {
     /// Replace an existing output.
     #[arg(long)]
     pub force: bool,
-    /// Print nothing but errors.
-    #[arg(long, short)]
-    pub quiet: bool,
+    /// `-q`, `--json`: the threshold and the sizes as JSON (`threshold` and
+    /// `ventricles_segmented` as in a run's `quality.json`).
+    #[command(flatten)]
+    pub print: super::args::Print,
 }
 
 /// Runs `ventrack segment`.
@@ -108,7 +110,20 @@ pub fn run(a: Args) -> Result<()> {
             .map_err(|e| e.in_file(&a.input))?;
         let mask = r.mask();
         io::write_mask(&a.out, &mask)?;
-        if !a.quiet {
+        let size = image::mask_measure(&mask);
+        a.print.json(|| {
+            serde_json::json!({
+                "file": a.input.display().to_string(),
+                "output": a.out.display().to_string(),
+                "method": "chan-vese",
+                "iterations": r.iterations,
+                "converged": r.converged,
+                "c1": r.c1,
+                "c2": r.c2,
+                "ventricles_segmented": size,
+            })
+        })?;
+        if a.print.text() {
             println!(
                 "{}: Chan-Vese {} iterations ({}), c1 {:.4}, c2 {:.4}, segmentation {:.3} -> {}",
                 a.input.display(),
@@ -120,7 +135,7 @@ pub fn run(a: Args) -> Result<()> {
                 },
                 r.c1,
                 r.c2,
-                image::mask_measure(&mask),
+                size,
                 a.out.display()
             );
         }
@@ -129,23 +144,25 @@ pub fn run(a: Args) -> Result<()> {
     let (mask, t) = image::segment_ventricles(&img, &params).map_err(|e| e.in_file(&a.input))?;
     io::write_mask(&a.out, &mask)?;
     let unit = if vol.is_2d() { "mm^2" } else { "mm^3" };
-    if !a.quiet {
+    let side = if a.above { "above" } else { "at or below" };
+    let size = image::mask_measure(&mask);
+    if a.print.text() {
         println!(
-            "{}: {}x{}x{} voxels, threshold {t} ({}), ventricles {:.3} {unit} -> {}",
+            "{}: {}x{}x{} voxels, threshold {t} ({side}), ventricles {size:.3} {unit} -> {}",
             a.input.display(),
             vol.dims[0],
             vol.dims[1],
             vol.dims[2],
-            if a.above { "above" } else { "at or below" },
-            image::mask_measure(&mask),
             a.out.display()
         );
     }
+    let mut brain_size = None;
     if let Some(b) = &a.brain_out {
         let brain = brain_mask(&img, a.filter, a.brain_threshold, a.brain_closing)
             .map_err(|e| e.in_file(&a.input))?;
         io::write_mask(b, &brain)?;
-        if !a.quiet {
+        brain_size = Some(image::mask_measure(&brain));
+        if a.print.text() {
             println!(
                 "brain {:.3} {unit} -> {}",
                 image::mask_measure(&brain),
@@ -153,7 +170,20 @@ pub fn run(a: Args) -> Result<()> {
             );
         }
     }
-    Ok(())
+    a.print.json(|| {
+        serde_json::json!({
+            "file": a.input.display().to_string(),
+            "output": a.out.display().to_string(),
+            "method": "threshold",
+            "dims": vol.dims,
+            "threshold": t,
+            "side": side,
+            "unit": unit,
+            "ventricles_segmented": size,
+            "brain": brain_size,
+            "brain_output": a.brain_out.as_ref().map(|b| b.display().to_string()),
+        })
+    })
 }
 
 fn brain_mask(

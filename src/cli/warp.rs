@@ -23,8 +23,8 @@ pub struct Args {
     #[arg(long, num_args = 1.., required = true)]
     pub targets: Vec<PathBuf>,
     /// Time of each target (default 1, 2, ...); give one more value to set the initial mesh's
-    /// time (default 0).
-    #[arg(long, num_args = 1..)]
+    /// time (default 0). Space or comma separated, as `series --times`.
+    #[arg(long, num_args = 1.., value_delimiter = ',')]
     pub times: Vec<f64>,
     /// Mesh quality improvement after each step. The default is none, unlike a scenario's
     /// (all): a bare warp shows FEMWARP alone.
@@ -54,9 +54,10 @@ pub struct Args {
     /// Flip negatively oriented cells of a mesh with mixed orientation when reading.
     #[arg(long)]
     pub fix_orientation: bool,
-    /// No progress output.
-    #[arg(long, short)]
-    pub quiet: bool,
+    /// `-q`: no progress output (on standard error); `--json`: the step table (the rows of
+    /// `quality.csv`, its column names) on standard output.
+    #[command(flatten)]
+    pub print: super::args::Print,
 }
 
 /// Runs `ventrack warp`.
@@ -127,7 +128,7 @@ where
     create_out_dir(out)?;
     crate::io::watch_output_folder(out);
     let mut series = Series::start(out, &mesh, times)?;
-    let quiet = args.quiet;
+    let quiet = args.print.quiet;
     let result = warp(
         &mut mesh,
         &part,
@@ -163,7 +164,14 @@ where
                     out.join("series.pvd").display()
                 );
             }
-            Ok(())
+            args.print.json(|| {
+                serde_json::json!({
+                    "mesh": args.mesh.display().to_string(),
+                    "output": out.display().to_string(),
+                    "targets": m,
+                    "steps": super::args::csv_rows_json(&step_table_csv(&series.table)),
+                })
+            })
         }
         Err(e) => Err(match e {
             Error::Io { .. } => e,
@@ -314,7 +322,7 @@ where
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
     if ext == "vtp" || ext == "obj" {
-        return surface_target(path, part);
+        return surface_target(path, mesh, part);
     }
     if ext != "csv" {
         return mesh_target(path, mesh, part, args);
@@ -391,14 +399,20 @@ where
 }
 
 /// Targets from a surface file: one point per prescribed vertex, in the order of the mesh's
-/// prescribed vertices (as a run's `boundary_T.vtp` holds them).
-fn surface_target<const D: usize>(path: &Path, part: &Partition) -> Result<Vec<Point<D>>>
+/// prescribed vertices (as a run's `boundary_T.vtp` holds them, in 2D and 3D). The surface's
+/// facets, read through that order, must be the mesh's boundary and interface facets: a
+/// surface in another order (another mesh generation) is refused rather than warped to.
+fn surface_target<const D: usize>(
+    path: &Path,
+    mesh: &Mesh<D>,
+    part: &Partition,
+) -> Result<Vec<Point<D>>>
 where
     Dim<D>: Dimension<D>,
 {
-    let points: Option<Vec<Point<D>>> = match io::read_surface(path)? {
-        io::AnySurface::D2(s) => same_dimension(&s.points),
-        io::AnySurface::D3(s) => same_dimension(&s.points),
+    let (points, facets): (Option<Vec<Point<D>>>, Vec<u32>) = match io::read_surface(path)? {
+        io::AnySurface::D2(s) => (same_dimension(&s.points), s.facets),
+        io::AnySurface::D3(s) => (same_dimension(&s.points), s.facets),
     };
     let points = points.ok_or_else(|| {
         Error::bad_file(
@@ -417,7 +431,44 @@ where
             ),
         ));
     }
+    check_facets_in_order(path, mesh, part, &facets)?;
     Ok(points)
+}
+
+/// Refuses a surface target whose facets, with point `i` read as the `i`-th prescribed
+/// vertex, are not facets of the mesh's boundary and interfaces.
+fn check_facets_in_order<const D: usize>(
+    path: &Path,
+    mesh: &Mesh<D>,
+    part: &Partition,
+    facets: &[u32],
+) -> Result<()>
+where
+    Dim<D>: Dimension<D>,
+{
+    let key = |f: &[u32]| {
+        let mut k = f.to_vec();
+        k.sort_unstable();
+        k
+    };
+    let boundary: std::collections::HashSet<Vec<u32>> =
+        mesh.boundary_facets().chunks_exact(D).map(key).collect();
+    for (k, f) in facets.chunks_exact(D).enumerate() {
+        let vertices: Vec<u32> = (f.iter())
+            .filter_map(|&i| part.prescribed.get(i as usize).copied())
+            .collect();
+        if vertices.len() != D || !boundary.contains(&key(&vertices)) {
+            return Err(Error::bad_file(
+                path,
+                format!(
+                    "facet {k} (points {f:?}, read as vertices {vertices:?}) is not a boundary \
+                     facet of the mesh: the points are not its prescribed vertices in order \
+                     (a boundary of another mesh generation?)"
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Targets from a mesh with the same points and cells: only its prescribed points are used,

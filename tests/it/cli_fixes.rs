@@ -71,9 +71,11 @@ fn a_surface_holding_the_prescribed_vertices_in_order_is_a_target() {
     let dir = tempfile::tempdir().unwrap();
     let (mesh, m) = annulus();
     let (part, t) = targets(&m);
-    let n = t.len() as u32;
-    let facets: Vec<u32> = (0..n).flat_map(|i| [i, (i + 1) % n]).collect();
-    let surface = Surface::<2>::new(t.clone(), facets).unwrap();
+    // The mesh's boundary edges, numbered by prescribed slot (as a run's boundary file).
+    let facets: Vec<u32> = (m.boundary_facets().iter())
+        .map(|&v| part.slot[v as usize])
+        .collect();
+    let surface = Surface::<2>::new(t.clone(), facets.clone()).unwrap();
     let vtp = dir.path().join("boundary_001.vtp");
     io::write_vtp(&vtp, &surface, &Fields::default()).unwrap();
     let out = dir.path().join("out");
@@ -108,6 +110,27 @@ fn a_surface_holding_the_prescribed_vertices_in_order_is_a_target() {
         err.contains("boundary_001.vtp") && err.contains("prescribed"),
         "{err}"
     );
+    // The right count in another order (its facets are then not the mesh's) is refused too.
+    let n = t.len() as u32;
+    let reversed = Surface::<2>::new(
+        t.iter().rev().copied().collect(),
+        facets.iter().map(|&i| n - 1 - i).collect(),
+    )
+    .unwrap();
+    io::write_vtp(&vtp, &reversed, &Fields::default()).unwrap();
+    let (code, _, err) = ventrack(&[
+        "warp",
+        "--mesh",
+        s(&mesh),
+        "--targets",
+        s(&vtp),
+        "--out",
+        s(&out),
+        "--force",
+        "-q",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("not a boundary facet"), "{err}");
 }
 
 #[test]
