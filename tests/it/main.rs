@@ -24,6 +24,7 @@ mod mesh_surface;
 mod meshing_surfaces;
 mod pipeline;
 mod reference_meshes;
+mod reproducible;
 mod topology;
 mod track;
 mod tracking;

@@ -1,0 +1,345 @@
+//! Reproducibility: the same scenario run twice gives the same files, byte for byte, except the
+//! fields that name the run (the command line and the resolved settings' output folder, in
+//! `report.md` and `quality.json`). And no DICOM patient tag reaches an output.
+
+use std::collections::BTreeMap;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+use dicom_core::value::PrimitiveValue;
+use dicom_core::{dicom_value, Tag, VR};
+use dicom_object::mem::InMemElement;
+use dicom_object::meta::FileMetaTableBuilder;
+use dicom_object::InMemDicomObject;
+use ventrack::image::Volume;
+use ventrack::io::{read_volume, VolumeReadOptions};
+
+use crate::common::{s, ventrack};
+
+fn data() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("data")
+}
+
+/// Every file under `dir` (relative path -> bytes), the folders walked in name order.
+fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let rel = p.strip_prefix(dir).unwrap().to_string_lossy().into_owned();
+                out.insert(rel, std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    out
+}
+
+/// Runs `scenario` into `out`; panics with stderr on failure.
+fn run(scenario: &Path, out: &Path) {
+    let (code, _, err) = ventrack(&["run", s(scenario), "--out", s(out), "-q"]);
+    assert_eq!(code, 0, "{err}");
+}
+
+/// The files that may name the run (its command line and output folder): `report.md` and
+/// `quality.json` (the reproducibility fields), and the log's closing line.
+const NAMING_THE_RUN: [&str; 3] = ["report.md", "quality.json", "log.txt"];
+
+/// Runs `scenario` into two folders whose names have the same length and compares every file:
+/// byte-identical, except the run-naming files, which are identical once the second folder's
+/// name is written as the first's. Returns the first folder's files.
+fn twice(scenario: &Path, dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let (a, b) = (dir.join("run_a"), dir.join("run_b"));
+    run(scenario, &a);
+    run(scenario, &b);
+    let (fa, fb) = (files(&a), files(&b));
+    assert_eq!(
+        fa.keys().collect::<Vec<_>>(),
+        fb.keys().collect::<Vec<_>>(),
+        "the two runs wrote different files"
+    );
+    assert!(fa.contains_key("quality.json") && fa.contains_key("series.pvd"));
+    let (na, nb) = (s(&a).as_bytes(), s(&b).as_bytes());
+    for (name, x) in &fa {
+        let y = &fb[name];
+        if x == y {
+            continue;
+        }
+        assert!(
+            NAMING_THE_RUN.contains(&name.as_str()),
+            "{name} differs between two runs of the same scenario"
+        );
+        let renamed = replace(y, nb, na);
+        assert!(
+            renamed == *x,
+            "{name} differs in more than the run's folder:\n{}",
+            first_difference(x, &renamed)
+        );
+    }
+    fa
+}
+
+/// `text` with every `from` replaced by `to`.
+fn replace(text: &[u8], from: &[u8], to: &[u8]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(text.len());
+    let mut i = 0;
+    while i < text.len() {
+        if text[i..].starts_with(from) {
+            out.extend_from_slice(to);
+            i += from.len();
+        } else {
+            out.push(text[i]);
+            i += 1;
+        }
+    }
+    out
+}
+
+/// The first line where two texts differ.
+fn first_difference(a: &[u8], b: &[u8]) -> String {
+    let (a, b) = (String::from_utf8_lossy(a), String::from_utf8_lossy(b));
+    a.lines()
+        .zip(b.lines())
+        .find(|(x, y)| x != y)
+        .map_or("(lengths differ)".into(), |(x, y)| format!("< {x}\n> {y}"))
+}
+
+/// A scenario file in `dir` from `text` with `{data}` standing for the shipped data folder.
+fn scenario(dir: &Path, text: &str) -> PathBuf {
+    let p = dir.join("scenario.toml");
+    std::fs::write(&p, text.replace("{data}", s(&data()))).unwrap();
+    p
+}
+
+#[test]
+fn a_2d_run_twice_writes_the_same_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = data().join("scenarios/phantom2d_sim3.toml");
+    let fa = twice(&sc, dir.path());
+    // The reproducibility fields are there, and the same inputs give the same checksums.
+    let q: serde_json::Value = serde_json::from_slice(&fa["quality.json"]).unwrap();
+    assert!(q.to_string().contains(env!("CARGO_PKG_VERSION")), "{q}");
+    let report = String::from_utf8_lossy(&fa["report.md"]).into_owned();
+    assert!(report.contains("image_t0.png"), "{report}");
+}
+
+/// A 2-time 3D scenario on the synthetic head with a coarse lattice.
+const SMALL_3D: &str = r#"
+name = "small 3D"
+output = "unused"
+
+[[scans]]
+file = "{data}/synthetic3d/image_t0.nii.gz"
+time = 0
+threshold = 100
+keep = 2
+brain_threshold = 25
+
+[[scans]]
+file = "{data}/synthetic3d/image_t1.nii.gz"
+time = 3
+threshold = 100
+keep = 2
+brain_threshold = 25
+
+[mesh]
+size = 4.0
+"#;
+
+#[test]
+fn a_3d_run_twice_writes_the_same_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(dir.path(), SMALL_3D);
+    twice(&sc, dir.path());
+}
+
+/// Tags that identify the patient, with values no output may hold.
+const PATIENT: [(Tag, &str); 3] = [
+    (Tag(0x0010, 0x0010), "Doe^Jane^Q"),
+    (Tag(0x0010, 0x0020), "PID-7301946"),
+    (Tag(0x0010, 0x0030), "19520317"),
+];
+
+fn ds(values: &[f64]) -> PrimitiveValue {
+    PrimitiveValue::Strs(values.iter().map(|v| format!("{v}")).collect())
+}
+
+/// Writes `vol` as an axial DICOM series (one file per slice, stored value = 10 x intensity,
+/// rescale slope 0.1) carrying the patient tags.
+fn write_series(dir: &Path, vol: &Volume, series: usize) {
+    std::fs::create_dir_all(dir).unwrap();
+    let [nx, ny, nz] = vol.dims;
+    let [dx, dy, dz] = vol.spacing;
+    let el = |tag: Tag, vr: VR, v: PrimitiveValue| InMemElement::new(tag, vr, v);
+    for k in 0..nz {
+        let uid = format!("1.2.826.0.1.9.{series}.{k}");
+        let stored: Vec<u16> = (0..ny)
+            .flat_map(|j| (0..nx).map(move |i| (i, j)))
+            .map(|(i, j)| (10.0 * vol.data[vol.index(i, j, k)]).round().max(0.0) as u16)
+            .collect();
+        let mut elements = vec![
+            el(
+                Tag(0x0008, 0x0016),
+                VR::UI,
+                dicom_value!(Str, "1.2.840.10008.5.1.4.1.1.4"),
+            ),
+            el(Tag(0x0008, 0x0018), VR::UI, dicom_value!(Str, uid.clone())),
+            el(
+                Tag(0x0020, 0x000E),
+                VR::UI,
+                PrimitiveValue::from(format!("1.2.826.0.1.9.{series}")),
+            ),
+            el(Tag(0x0020, 0x0032), VR::DS, ds(&[0.0, 0.0, dz * k as f64])),
+            el(
+                Tag(0x0020, 0x0037),
+                VR::DS,
+                ds(&[1.0, 0.0, 0.0, 0.0, 1.0, 0.0]),
+            ),
+            el(Tag(0x0028, 0x0002), VR::US, dicom_value!(U16, 1)),
+            el(
+                Tag(0x0028, 0x0004),
+                VR::CS,
+                dicom_value!(Str, "MONOCHROME2"),
+            ),
+            el(Tag(0x0028, 0x0010), VR::US, dicom_value!(U16, ny as u16)),
+            el(Tag(0x0028, 0x0011), VR::US, dicom_value!(U16, nx as u16)),
+            el(Tag(0x0028, 0x0030), VR::DS, ds(&[dy, dx])),
+            el(Tag(0x0028, 0x0100), VR::US, dicom_value!(U16, 16)),
+            el(Tag(0x0028, 0x0101), VR::US, dicom_value!(U16, 16)),
+            el(Tag(0x0028, 0x0102), VR::US, dicom_value!(U16, 15)),
+            el(Tag(0x0028, 0x0103), VR::US, dicom_value!(U16, 0)),
+            el(Tag(0x0028, 0x1052), VR::DS, ds(&[0.0])),
+            el(Tag(0x0028, 0x1053), VR::DS, ds(&[0.1])),
+            el(
+                Tag(0x7FE0, 0x0010),
+                VR::OW,
+                PrimitiveValue::U16(stored.into()),
+            ),
+        ];
+        for (tag, value) in PATIENT {
+            let vr = match tag.element() {
+                0x0010 => VR::PN,
+                0x0030 => VR::DA,
+                _ => VR::LO,
+            };
+            elements.push(el(tag, vr, PrimitiveValue::from(value)));
+        }
+        InMemDicomObject::from_element_iter(elements)
+            .with_meta(
+                FileMetaTableBuilder::new()
+                    .transfer_syntax("1.2.840.10008.1.2.1")
+                    .media_storage_sop_class_uid("1.2.840.10008.5.1.4.1.1.4")
+                    .media_storage_sop_instance_uid(uid),
+            )
+            .unwrap()
+            .write_to_file(dir.join(format!("IM{k:03}")))
+            .unwrap();
+    }
+}
+
+/// The bytes of a file as stored and, for gzip files, decompressed.
+fn contents(name: &str, bytes: &[u8]) -> Vec<u8> {
+    let mut all = bytes.to_vec();
+    if name.ends_with(".gz") {
+        let mut d = flate2::read::GzDecoder::new(bytes);
+        d.read_to_end(&mut all).unwrap();
+    }
+    all
+}
+
+#[test]
+fn no_dicom_patient_tag_reaches_an_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let opts = VolumeReadOptions::default();
+    for t in 0..2 {
+        let v = read_volume(
+            &data().join(format!("synthetic3d/image_t{t}.nii.gz")),
+            &opts,
+        )
+        .unwrap();
+        write_series(&dir.path().join(format!("dicom_t{t}")), &v, t);
+    }
+    // The series reads back with the patient tags in it, so the test can see them leak.
+    let raw = std::fs::read(dir.path().join("dicom_t0/IM000")).unwrap();
+    assert!(raw.windows(10).any(|w| w == b"Doe^Jane^Q"));
+    let text = SMALL_3D
+        .replace(
+            "{data}/synthetic3d/image_t0.nii.gz",
+            s(&dir.path().join("dicom_t0")),
+        )
+        .replace(
+            "{data}/synthetic3d/image_t1.nii.gz",
+            s(&dir.path().join("dicom_t1")),
+        );
+    let sc = scenario(dir.path(), &text);
+    let out = dir.path().join("out");
+    run(&sc, &out);
+    let written = files(&out);
+    assert!(
+        written.keys().any(|k| k.ends_with(".nii.gz")),
+        "{:?}",
+        written.keys()
+    );
+    for (name, bytes) in &written {
+        let all = contents(name, bytes);
+        for (tag, value) in PATIENT {
+            let v = value.as_bytes();
+            assert!(
+                !all.windows(v.len()).any(|w| w == v),
+                "{name} holds the patient tag {tag} ({value})"
+            );
+        }
+    }
+}
+
+/// The file of the last `DataSet` of a `.pvd` in `dir`.
+fn last_in_pvd(dir: &Path, pvd: &str) -> PathBuf {
+    let text = std::fs::read_to_string(dir.join(pvd)).unwrap();
+    let last = text.split("file=\"").last().unwrap();
+    dir.join(&last[..last.find('"').unwrap()])
+}
+
+#[test]
+fn a_3d_run_s_boundary_file_is_a_warp_target_of_its_initial_mesh() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scenario(dir.path(), SMALL_3D);
+    let run_dir = dir.path().join("run");
+    run(&sc, &run_dir);
+    let target = run_dir.join("boundary_001.vtp");
+    let out = dir.path().join("warp");
+    let (code, _, err) = ventrack(&[
+        "warp",
+        "--mesh",
+        s(&run_dir.join("steps/step_0000.vtu")),
+        "--targets",
+        s(&target),
+        "--out",
+        s(&out),
+        "-q",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let warped = crate::common::read3(&last_in_pvd(&out, "series.pvd"));
+    let tracked = crate::common::read3(&last_in_pvd(&run_dir, "times.pvd"));
+    let boundary = match ventrack::io::read_surface(&target).unwrap() {
+        ventrack::io::AnySurface::D3(b) => b,
+        ventrack::io::AnySurface::D2(_) => panic!("a 2D boundary from a 3D run"),
+    };
+    let prescribed = warped.prescribed();
+    assert_eq!(prescribed.len(), boundary.points.len());
+    assert_eq!(prescribed, tracked.prescribed());
+    for (k, &p) in prescribed.iter().enumerate() {
+        // Point k of the boundary file is the k-th prescribed vertex: the warp puts it there,
+        // where the run's own mesh at that time has it.
+        assert!(
+            (warped.points[p] - boundary.points[k]).norm() < 1e-9,
+            "vertex {p}"
+        );
+        assert!(
+            (warped.points[p] - tracked.points[p]).norm() < 1e-9,
+            "vertex {p}"
+        );
+    }
+}
