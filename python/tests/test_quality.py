@@ -54,7 +54,7 @@ def test_improve_matches_cli_bit_for_bit(cli, tmp_path, annulus, method):
 def test_improve_3d_matches_cli(cli, tmp_path, cube):
     pts, cells, fixed, _ = cube
     out = tmp_path / "out.vtk"
-    cli("improve", MESHES / "cube_cavity3d_perturbed.vtk.gz", out, "--quiet")
+    cli("improve", MESHES / "cube_cavity3d_perturbed.vtk.gz", out, "--method", "newton", "--quiet")
     ref, _, _, _ = read(out)
     new, report = ventrack.improve(pts, cells, fixed, method="newton")
     assert np.array_equal(new, ref)

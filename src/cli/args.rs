@@ -174,6 +174,13 @@ impl Print {
     }
 }
 
+/// The record of a run (its `quality.json`), for `--json`.
+pub(crate) fn run_record(out: &Path) -> Result<serde_json::Value> {
+    let path = out.join("quality.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+    serde_json::from_str(&text).map_err(|e| Error::bad_file(&path, e.to_string()))
+}
+
 /// Prints to stdout; a closed pipe (`| head`) ends the output quietly instead of panicking.
 pub(crate) fn print_out(text: &str) -> Result<()> {
     use std::io::Write;

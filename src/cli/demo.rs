@@ -21,9 +21,10 @@ pub struct Args {
     /// Only the 2D scenario (the 3D one takes a few seconds more).
     #[arg(long)]
     pub only_2d: bool,
-    /// No progress output.
-    #[arg(long, short)]
-    pub quiet: bool,
+    /// `-q`: no progress output; `--json`: each run's record (its quality.json) under its
+    /// subfolder's name.
+    #[command(flatten)]
+    pub print: super::args::Print,
 }
 
 /// Finds the shipped data folder.
@@ -57,6 +58,7 @@ pub fn run(args: Args) -> Result<()> {
         runs.push(("3d", "synthetic3d_sim3.toml"));
     }
     let mut lines = Vec::new();
+    let mut records = serde_json::Map::new();
     for (sub, file) in runs {
         let scenario = data.join("scenarios").join(file);
         let mut s = Scenario::load(&scenario)?;
@@ -65,7 +67,7 @@ pub fn run(args: Args) -> Result<()> {
             &s,
             &RunOptions {
                 force: true,
-                quiet: args.quiet,
+                quiet: args.print.quiet,
                 provenance: Some(super::run::provenance(&scenario, &s)?),
             },
         )?;
@@ -80,8 +82,12 @@ pub fn run(args: Args) -> Result<()> {
             r.last.max,
             r.out.display()
         ));
+        if args.print.json {
+            records.insert(sub.to_string(), super::args::run_record(&r.out)?);
+        }
     }
-    if !args.quiet {
+    args.print.json(|| serde_json::Value::Object(records))?;
+    if args.print.text() {
         for l in lines {
             println!("{l}");
         }

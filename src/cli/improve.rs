@@ -25,8 +25,9 @@ pub struct Args {
     #[arg(skip)]
     pub output: PathBuf,
     /// newton (feasible Newton), ps (worst-cell pattern search), untangle, all (untangle if
-    /// needed, Newton, then pattern search) or none (write the mesh unchanged).
-    #[arg(long, default_value = "newton", value_parser = parse_method)]
+    /// needed, Newton, then pattern search) or none (write the mesh unchanged). The default is
+    /// a scenario's `[improve] method`.
+    #[arg(long, default_value = "all", value_parser = parse_method)]
     pub method: Method,
     /// Feasible Newton stops at the first iteration with |f_{k-1} - f_k| / f_k < tol.
     #[arg(long, default_value_t = ImproveOptions::default().tol)]
@@ -274,4 +275,26 @@ impl Summary {
 
 fn fmt_opt(v: Option<f64>) -> String {
     v.map_or("undefined".into(), |v| format!("{v:.7}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    /// `improve` alone, for its defaults.
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: Args,
+    }
+
+    #[test]
+    fn defaults_are_the_scenario_s() {
+        let a = Cli::parse_from(["improve", "in.vtu", "-o", "out.vtu"]).args;
+        let scenario = ImproveOptions::default();
+        assert_eq!(a.method, scenario.method);
+        assert_eq!(a.tol, scenario.tol);
+        assert_eq!(a.stop, scenario.stop);
+    }
 }

@@ -26,8 +26,8 @@ pub struct Args {
     /// Replace existing outputs (`--write`, `--histogram`).
     #[arg(long)]
     pub force: bool,
-    /// `-q`: with `--write` or `--histogram`, only write (alone, the table is still printed:
-    /// it is the command's one output); `--json`: the statistics as JSON.
+    /// `-q`: only write (`--write`, `--histogram`) or only check the mesh; `--json`: the
+    /// statistics as JSON.
     #[command(flatten)]
     pub print: super::args::Print,
 }
@@ -64,7 +64,7 @@ where
         let name = args.mesh.file_name().unwrap_or_default().to_string_lossy();
         crate::report::quality_histogram(png, &s.histogram, &name)?;
     }
-    if args.print.quiet && (args.write.is_some() || args.histogram.is_some()) {
+    if args.print.quiet {
         return Ok(());
     }
     if args.print.json {

@@ -16,9 +16,10 @@ pub struct Args {
     /// Replace an existing output folder.
     #[arg(long)]
     pub force: bool,
-    /// No progress output (the log is still written to log.txt).
-    #[arg(long, short)]
-    pub quiet: bool,
+    /// `-q`: no progress output (the log is still written to log.txt); `--json`: the run's
+    /// record (its quality.json) on standard output.
+    #[command(flatten)]
+    pub print: super::args::Print,
 }
 
 /// Runs `ventrack run`.
@@ -32,11 +33,15 @@ pub fn run(a: Args) -> Result<()> {
         &s,
         &RunOptions {
             force: a.force,
-            quiet: a.quiet,
+            quiet: a.print.quiet,
             provenance: Some(provenance(&a.scenario, &s)?),
         },
     )?;
-    if !a.quiet {
+    if a.print.json {
+        let record = super::args::run_record(&r.out)?;
+        a.print.json(|| record)?;
+    }
+    if a.print.text() {
         println!(
             "{}D, {} steps; worst inverse mean ratio {:.4} initially, {:.4} at the last time; \
              wrote {} (open series.pvd in ParaView, read report.md)",

@@ -101,45 +101,7 @@ pub fn run(a: Args) -> Result<()> {
         keep: a.keep,
     };
     if a.cv.chan_vese {
-        let r =
-            a.cv.run(&img, || {
-                image::segment_ventricles(&img, &params)
-                    .map(|r| r.0)
-                    .map_err(|e| e.in_file(&a.input))
-            })
-            .map_err(|e| e.in_file(&a.input))?;
-        let mask = r.mask();
-        io::write_mask(&a.out, &mask)?;
-        let size = image::mask_measure(&mask);
-        a.print.json(|| {
-            serde_json::json!({
-                "file": a.input.display().to_string(),
-                "output": a.out.display().to_string(),
-                "method": "chan-vese",
-                "iterations": r.iterations,
-                "converged": r.converged,
-                "c1": r.c1,
-                "c2": r.c2,
-                "ventricles_segmented": size,
-            })
-        })?;
-        if a.print.text() {
-            println!(
-                "{}: Chan-Vese {} iterations ({}), c1 {:.4}, c2 {:.4}, segmentation {:.3} -> {}",
-                a.input.display(),
-                r.iterations,
-                if r.converged {
-                    "converged"
-                } else {
-                    "iteration limit"
-                },
-                r.c1,
-                r.c2,
-                size,
-                a.out.display()
-            );
-        }
-        return Ok(());
+        return chan_vese(&a, &img, &params);
     }
     let (mask, t) = image::segment_ventricles(&img, &params).map_err(|e| e.in_file(&a.input))?;
     io::write_mask(&a.out, &mask)?;
@@ -184,6 +146,49 @@ pub fn run(a: Args) -> Result<()> {
             "brain_output": a.brain_out.as_ref().map(|b| b.display().to_string()),
         })
     })
+}
+
+/// Chan-Vese instead of the threshold: the mask as it comes, and its summary.
+fn chan_vese(a: &Args, img: &Volume, params: &SegmentParams) -> Result<()> {
+    let r =
+        a.cv.run(img, || {
+            image::segment_ventricles(img, params)
+                .map(|r| r.0)
+                .map_err(|e| e.in_file(&a.input))
+        })
+        .map_err(|e| e.in_file(&a.input))?;
+    let mask = r.mask();
+    io::write_mask(&a.out, &mask)?;
+    let size = image::mask_measure(&mask);
+    a.print.json(|| {
+        serde_json::json!({
+            "file": a.input.display().to_string(),
+            "output": a.out.display().to_string(),
+            "method": "chan-vese",
+            "iterations": r.iterations,
+            "converged": r.converged,
+            "c1": r.c1,
+            "c2": r.c2,
+            "ventricles_segmented": size,
+        })
+    })?;
+    if a.print.text() {
+        println!(
+            "{}: Chan-Vese {} iterations ({}), c1 {:.4}, c2 {:.4}, segmentation {:.3} -> {}",
+            a.input.display(),
+            r.iterations,
+            if r.converged {
+                "converged"
+            } else {
+                "iteration limit"
+            },
+            r.c1,
+            r.c2,
+            size,
+            a.out.display()
+        );
+    }
+    Ok(())
 }
 
 fn brain_mask(

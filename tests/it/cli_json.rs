@@ -254,3 +254,22 @@ fn boundary_and_phantom_give_their_tables() {
         }
     }
 }
+
+#[test]
+fn run_and_demo_give_the_record_of_quality_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let sc = data("scenarios/phantom2d_sim1.toml");
+    let v = json(&["run", s(&sc), "-o", s(&out), "--json"]);
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("quality.json")).unwrap()).unwrap();
+    assert_eq!(v, file);
+    assert_eq!(v["dim"], 2);
+    let demo = dir.path().join("demo");
+    let v = json(&["demo", "--only-2d", "-o", s(&demo), "--json"]);
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(demo.join("2d/quality.json")).unwrap())
+            .unwrap();
+    assert_eq!(v["2d"], file);
+    assert!(v.get("3d").is_none());
+}
