@@ -203,11 +203,12 @@ def improve(
     points: Any,
     cells: Any,
     fixed: Any = None,
-    method: str = "newton",
+    method: str = "all",
     tol: float = 1e-6,
 ) -> Tuple[np.ndarray, Dict[str, Any]]:
     """Mesh quality improvement as ``ventrack improve``: ``method`` is newton (feasible Newton),
-    ps (worst-cell pattern search), untangle, or all. ``fixed`` is one flag per point (booleans or 0/1, as
+    ps (worst-cell pattern search), untangle, or all (the default, as on the command line and in
+    a scenario's ``[improve]``). ``fixed`` is one flag per point (booleans or 0/1, as
     the ``fixed`` array of a mesh file) for the vertices that stay; without it the boundary stays. Returns the new points and
     the report (stages that ran, time, quality after)."""
     p, c = _mesh_args(points, cells)
