@@ -234,6 +234,7 @@ fn run(py: Python<'_>, scenario: PathBuf, out: Option<PathBuf>, force: bool) -> 
                 force,
                 quiet: true,
                 provenance: None,
+                ..RunOptions::default()
             },
         )
     })

@@ -123,6 +123,7 @@ pub fn participant(
         force: true,
         quiet,
         provenance: Some(provenance(&s, template_file)?),
+        ..RunOptions::default()
     };
     match prepare(&s)? {
         Scans::D2(_) => Err(Error::BadInput(format!(

@@ -67,6 +67,7 @@ pub fn run(args: Args) -> Result<()> {
                 force: true,
                 quiet: args.quiet,
                 provenance: Some(super::run::provenance(&scenario, &s)?),
+                ..RunOptions::default()
             },
         )?;
         lines.push(format!(

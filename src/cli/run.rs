@@ -1,7 +1,7 @@
 //! `ventrack run SCENARIO.toml`: Algorithm 1 end to end over every time point of a scenario.
 
 use crate::io::record::Provenance;
-use crate::pipeline::{self, RunOptions, Scenario};
+use crate::pipeline::{self, RunOptions, Scenario, StopAfter};
 use crate::{Error, Result};
 use std::path::{Path, PathBuf};
 
@@ -14,8 +14,16 @@ pub struct Args {
     #[arg(short, long)]
     pub out: Option<PathBuf>,
     /// Replace an existing output folder.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "resume")]
     pub force: bool,
+    /// Continue an interrupted run in its output folder after its last complete time (the
+    /// same scenario, settings and inputs; refused otherwise).
+    #[arg(long)]
+    pub resume: bool,
+    /// Test-only: stop as if interrupted right after step N or time N (`step:N`, `time:N`),
+    /// so that a resume is testable without timing.
+    #[arg(long, hide = true, value_name = "step:N|time:N")]
+    pub stop_after: Option<StopAfter>,
     /// No progress output (the log is still written to log.txt).
     #[arg(long, short)]
     pub quiet: bool,
@@ -34,6 +42,8 @@ pub fn run(a: Args) -> Result<()> {
             force: a.force,
             quiet: a.quiet,
             provenance: Some(provenance(&a.scenario, &s)?),
+            resume: a.resume,
+            stop_after: a.stop_after,
         },
     )?;
     if !a.quiet {

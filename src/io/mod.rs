@@ -25,8 +25,9 @@ pub(crate) use input::read_input;
 mod output;
 pub use error::FormatError;
 pub use output::{
-    canonical, check_output_file, check_output_folder, open_output_folder,
-    remove_stale_temporaries, watch_output_folder, MANIFEST,
+    canonical, check_output_file, check_output_folder, interrupt, manifest_lines,
+    open_output_folder, remove_stale_temporaries, reopen_output_folder, watch_output_folder,
+    MANIFEST,
 };
 
 mod dicom;

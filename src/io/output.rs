@@ -13,6 +13,8 @@
 //! - Temporary files (`NAME.tmpPID`, see [`write_atomic`](super::write_atomic)) left by a
 //!   killed run are removed when a folder is opened again, and a SIGINT or SIGTERM removes
 //!   this process's own before it exits (status 130).
+//! - [`reopen_output_folder`] brings the folder of an interrupted run back to a prefix of its
+//!   manifest (what it held after its last complete time) so that the run can continue.
 
 use std::collections::BTreeSet;
 use std::fs::OpenOptions;
@@ -114,6 +116,51 @@ pub fn open_output_folder(out: &Path, force: bool, log_files: &[&str]) -> Result
     if let Ok(mut w) = WATCHED.lock() {
         w.retain(|(d, _)| d != &dir);
         w.push((dir, names));
+    }
+    install_interrupt_handler();
+    Ok(())
+}
+
+/// The lines of the manifest of `out`, in the order the files were first written; none when
+/// the folder has no manifest.
+pub fn manifest_lines(out: &Path) -> Result<Option<Vec<String>>> {
+    let manifest = out.join(MANIFEST);
+    match std::fs::read(&manifest) {
+        Ok(bytes) => {
+            let text = String::from_utf8(bytes)
+                .map_err(|_| Error::BadInput(format!("{}: not UTF-8 text", manifest.display())))?;
+            Ok(Some(text.lines().map(str::to_string).collect()))
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(Error::io(&manifest, e)),
+    }
+}
+
+/// Brings the run folder `out` back to the first `keep` lines of its manifest, to continue
+/// the run that wrote them: the files listed after them (written after that point, and not
+/// before it) and stale temporary files are removed, the manifest is cut to those lines, and
+/// the folder is watched again as [`open_output_folder`] does.
+pub fn reopen_output_folder(out: &Path, keep: usize) -> Result<()> {
+    let lines = manifest_lines(out)?.unwrap_or_default();
+    let keep = keep.min(lines.len());
+    let kept: BTreeSet<PathBuf> = lines[..keep]
+        .iter()
+        .filter_map(|l| safe_relative(l))
+        .collect();
+    remove_stale_temporaries(out);
+    for rel in lines[keep..].iter().filter_map(|l| safe_relative(l)) {
+        let p = out.join(&rel);
+        if !kept.contains(&rel) && p.is_file() {
+            std::fs::remove_file(&p).map_err(|e| Error::io(&p, e))?;
+        }
+    }
+    let manifest = out.join(MANIFEST);
+    let text: String = lines[..keep].iter().map(|l| format!("{l}\n")).collect();
+    std::fs::write(&manifest, text).map_err(|e| Error::io(&manifest, e))?;
+    let dir = canonical(out);
+    if let Ok(mut w) = WATCHED.lock() {
+        w.retain(|(d, _)| d != &dir);
+        w.push((dir, kept));
     }
     install_interrupt_handler();
     Ok(())
@@ -226,19 +273,23 @@ pub fn remove_stale_temporaries(dir: &Path) {
 fn install_interrupt_handler() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
-        let _ = ctrlc::set_handler(|| {
-            let pid = std::process::id();
-            let dirs: Vec<PathBuf> = WATCHED
-                .lock()
-                .map(|w| w.iter().map(|(d, _)| d.clone()).collect())
-                .unwrap_or_default();
-            for d in dirs {
-                remove_temporaries(&d, Some(pid));
-            }
-            eprintln!("interrupted: temporary files removed; the files written so far are kept");
-            std::process::exit(130);
-        });
+        let _ = ctrlc::set_handler(|| interrupt());
     });
+}
+
+/// What SIGINT and SIGTERM do: remove this process's temporary files in the watched folders
+/// and exit with status 130. Also called by the test-only stop of a run (`run --stop-after`).
+pub fn interrupt() -> ! {
+    let pid = std::process::id();
+    let dirs: Vec<PathBuf> = WATCHED
+        .lock()
+        .map(|w| w.iter().map(|(d, _)| d.clone()).collect())
+        .unwrap_or_default();
+    for d in dirs {
+        remove_temporaries(&d, Some(pid));
+    }
+    eprintln!("interrupted: temporary files removed; the files written so far are kept");
+    std::process::exit(130);
 }
 
 /// Watches `dir` (an output folder of a command other than `run`): its stale temporary files

@@ -5,12 +5,12 @@
 use super::write_atomic;
 use crate::quality::QualityStats;
 use crate::{Error, Result};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::Path;
 
 /// One accepted FEMWARP step.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct StepRow {
     /// Step number over the whole run (1, 2, ...).
     pub step: usize,
@@ -41,7 +41,7 @@ pub struct StepRow {
 }
 
 /// One scan time.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct TimeRow {
     /// Index of the time (0 is the first scan).
     pub index: usize,
@@ -80,7 +80,7 @@ pub struct TimeRow {
 }
 
 /// One ventricle component at one time.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ComponentRow {
     /// Its id, kept from scan to scan by overlap (a new id where a part appears or splits off).
     pub id: u32,
@@ -94,7 +94,7 @@ pub struct ComponentRow {
 }
 
 /// The tracked ventricle boundary against the true one.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 pub struct TruthDistance {
     /// Mean distance of the tracked ventricle vertices to the true boundary (mm).
     pub mean_mm: f64,
@@ -109,7 +109,7 @@ pub struct TruthDistance {
 
 /// The ventricles' size at one scan time, from the tracked mesh, beside the segmentation's and
 /// the truth's, with the clinical measures read off the tracked boundary.
-#[derive(Debug, Clone, Default, Serialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct VolumeRow {
     /// Index of the time (0 is the first scan).
     pub index: usize,
@@ -135,7 +135,7 @@ pub struct VolumeRow {
 }
 
 /// One input file and its checksum.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct InputChecksum {
     /// The file (as given).
     pub file: String,
@@ -148,7 +148,7 @@ pub struct InputChecksum {
 /// What makes a run reproducible: the program, the command, the settings with every default
 /// filled in, and the inputs. These are the only fields two runs of the same inputs may
 /// differ in.
-#[derive(Debug, Clone, Default, Serialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct Provenance {
     /// `ventrack` and its version.
     pub version: String,
@@ -161,7 +161,7 @@ pub struct Provenance {
 }
 
 /// Everything `report.md` and `quality.json` show.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Record {
     /// The scenario's name.
     pub name: String,

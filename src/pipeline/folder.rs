@@ -5,7 +5,9 @@
 //! step files of the scan times, no copies), `steps/*.vtu` (zlib-compressed), `scans.pvd` with
 //! `scans/scan_T.vti` (image, masks, level sets) and their NIfTI copies `scans/*_T.nii.gz`
 //! (RAS+), `boundary.pvd` with `boundary_T.vtp` (movement and signed normal displacement),
-//! `volumes.csv`, `quality.csv`, `quality.json`, `report.md`, `log.txt` and `figures/*.png`.
+//! `volumes.csv`, `quality.csv`, `quality.json`, `report.md`, `log.txt` and `figures/*.png`;
+//! after every complete time a checkpoint `resume/time_T.toml`, from which `--resume`
+//! continues an interrupted run (see [`super::resume`]).
 
 use std::any::Any;
 use std::io::Write as _;
@@ -14,7 +16,8 @@ use std::path::{Path, PathBuf};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use super::measures::{signed_normal_displacement, ventricle_measures};
-use super::sink::{Reached, Sink, Start, Step};
+use super::resume::{self, FolderState, Lists, Saved, StopAfter};
+use super::sink::{Checkpoint, Reached, Restart, Sink, Start, Step};
 use super::{Scan, Segmented, TrackError};
 use crate::geometry::{Dim, Dimension, Mesh, Point, Surface};
 use crate::image::{mask_measure, Volume};
@@ -33,6 +36,18 @@ pub struct RunOptions {
     /// Version, command line and settings for the report (the folder adds the scans'
     /// checksums); none from library callers that do not say.
     pub provenance: Option<Provenance>,
+    /// Continue the interrupted run of the existing folder after its last complete time;
+    /// refused when the folder was written with other settings or inputs.
+    pub resume: bool,
+    /// Test-only: stop as if interrupted at this point (see [`StopAfter`]).
+    pub stop_after: Option<StopAfter>,
+}
+
+/// A folder opened to resume: its checkpoints, used once the scans are segmented.
+struct Pending {
+    saved: Vec<Saved>,
+    /// Manifest lines to keep: up to the last checkpoint's own.
+    keep: usize,
 }
 
 /// What the folder keeps of each scan for the volume table.
@@ -48,10 +63,7 @@ pub struct OutputFolder {
     name: String,
     description: String,
     log: Log,
-    series: Vec<(f64, String)>,
-    deformed: Vec<(f64, String)>,
-    at_times: Vec<(f64, String)>,
-    boundaries: Vec<(f64, String)>,
+    lists: Lists,
     provenance: Option<Provenance>,
     sizes: Vec<ScanSize>,
     /// Every scan's image (after registration), for the boundary overlays.
@@ -59,11 +71,49 @@ pub struct OutputFolder {
     volumes: Vec<VolumeRow>,
     /// The first time's boundary (a `Surface<D>`), for the displacement since the first.
     first: Option<Box<dyn Any>>,
+    /// The checkpoints to resume from, until the run asks for them.
+    pending: Option<Pending>,
+    stop_after: Option<StopAfter>,
 }
 
 impl OutputFolder {
-    /// Makes the folder `out` (refused when it exists, unless `force`) and opens its log.
+    /// Makes the folder `out` (refused when it exists, unless `force`) and opens its log; with
+    /// `resume`, opens the existing folder of an interrupted run instead, after checking that
+    /// it holds a complete time written with the same settings (nothing is changed in it
+    /// until the run asks for its checkpoints, [`Sink::resume`]).
     pub fn create(out: &Path, name: &str, description: &str, opts: &RunOptions) -> Result<Self> {
+        let pending = if opts.resume {
+            let (saved, keep) = resume::load(out)?;
+            if let Some(last) = saved.last() {
+                resume::same_run(out, last, opts.provenance.as_ref())?;
+            }
+            Some(Pending { saved, keep })
+        } else {
+            Self::make(out, opts)?;
+            None
+        };
+        let last = pending.as_ref().and_then(|p| p.saved.last());
+        Ok(OutputFolder {
+            out: out.to_path_buf(),
+            name: name.to_string(),
+            description: description.to_string(),
+            log: match pending {
+                Some(_) => Log::replaying(opts.quiet),
+                None => Log::new(out, opts.quiet)?,
+            },
+            lists: last.map(|s| s.lists.clone()).unwrap_or_default(),
+            provenance: opts.provenance.clone(),
+            sizes: Vec::new(),
+            images: Vec::new(),
+            volumes: last.map(|s| s.volumes.clone()).unwrap_or_default(),
+            first: None,
+            pending,
+            stop_after: opts.stop_after,
+        })
+    }
+
+    /// Makes the folder of a new run and its sub-folders.
+    fn make(out: &Path, opts: &RunOptions) -> Result<()> {
         if out.exists() && !opts.force {
             return Err(TrackError::OutputExists {
                 path: out.to_path_buf(),
@@ -71,25 +121,11 @@ impl OutputFolder {
             .into());
         }
         io::open_output_folder(out, opts.force, &["log.txt"])?;
-        for sub in ["steps", "scans", "figures"] {
+        for sub in ["steps", "scans", "figures", resume::DIR] {
             let d = out.join(sub);
             std::fs::create_dir_all(&d).map_err(|e| Error::io(&d, e))?;
         }
-        Ok(OutputFolder {
-            out: out.to_path_buf(),
-            name: name.to_string(),
-            description: description.to_string(),
-            log: Log::new(out, opts.quiet)?,
-            series: Vec::new(),
-            deformed: Vec::new(),
-            at_times: Vec::new(),
-            boundaries: Vec::new(),
-            provenance: opts.provenance.clone(),
-            sizes: Vec::new(),
-            images: Vec::new(),
-            volumes: Vec::new(),
-            first: None,
-        })
+        Ok(())
     }
 
     /// The folder.
@@ -100,14 +136,15 @@ impl OutputFolder {
     /// The mesh file (relative to the folder) at every scan time reached so far, with its
     /// time: the initial mesh, then the improved mesh of each time's last step.
     pub fn time_meshes(&self) -> &[(f64, String)] {
-        &self.at_times
+        &self.lists.at_times
     }
 
     fn write_series(&self) -> Result<()> {
-        io::write_pvd(&self.out.join("series.pvd"), &self.series)?;
-        io::write_pvd(&self.out.join("deformed.pvd"), &self.deformed)?;
-        io::write_pvd(&self.out.join("times.pvd"), &self.at_times)?;
-        io::write_pvd(&self.out.join("boundary.pvd"), &self.boundaries)
+        let l = &self.lists;
+        io::write_pvd(&self.out.join("series.pvd"), &l.series)?;
+        io::write_pvd(&self.out.join("deformed.pvd"), &l.deformed)?;
+        io::write_pvd(&self.out.join("times.pvd"), &l.at_times)?;
+        io::write_pvd(&self.out.join("boundary.pvd"), &l.boundaries)
     }
 
     fn write_record(&self, record: &Record) -> Result<()> {
@@ -151,7 +188,7 @@ impl OutputFolder {
     {
         let name = format!("boundary_{t:03}.vtp");
         io::write_vtp(&self.out.join(&name), boundary, &fields.at_time(time))?;
-        self.boundaries.push((time, name));
+        self.lists.boundaries.push((time, name));
         self.write_series()
     }
 
@@ -182,12 +219,68 @@ impl OutputFolder {
             evans_index: evans,
             frontal_occipital_horn_ratio: fohr,
         });
+        self.plot_volumes(D)
+    }
+
+    /// The volume figure of the rows so far.
+    fn plot_volumes(&self, dim: usize) -> Result<()> {
         crate::report::volume_plot(
             &self.out.join("figures/volumes.png"),
             &format!("{}: ventricles over time", self.name),
-            D,
+            dim,
             &self.volumes,
         )
+    }
+
+    /// The checkpoints of the folder opened to resume, once: the folder is cut back to its
+    /// last complete time (the files of the interrupted one removed, the log cut) and its
+    /// series, tables and volume figure are written as they were at that time.
+    fn take_pending<const D: usize>(&mut self) -> Result<Vec<Restart<D>>>
+    where
+        Dim<D>: Dimension<D>,
+    {
+        let Some(p) = self.pending.take() else {
+            return Ok(Vec::new());
+        };
+        let restarts = (p.saved.iter().enumerate())
+            .map(|(t, s)| s.restart::<D>(&self.out.join(resume::file_name(t))))
+            .collect::<Result<Vec<_>>>()?;
+        let (Some(last), Some(first)) = (p.saved.last(), restarts.first()) else {
+            return Ok(Vec::new());
+        };
+        io::reopen_output_folder(&self.out, p.keep)?;
+        self.log.reopen(&self.out.join("log.txt"), last.log_bytes)?;
+        self.first = Some(Box::new(first.boundary.clone()));
+        self.write_series()?;
+        self.write_record(&last.record)?;
+        self.plot_volumes(D)?;
+        self.log.notice(&format!(
+            "resuming {} after time {} ({} steps done)",
+            self.out.display(),
+            last.index,
+            last.record.steps.len()
+        ));
+        Ok(restarts)
+    }
+
+    /// Writes the checkpoint of a complete time (the last file of that time).
+    fn write_checkpoint<const D: usize>(&mut self, c: &Checkpoint<'_, D>) -> Result<()> {
+        let manifest_lines = io::manifest_lines(&self.out)?.map_or(0, |l| l.len());
+        let state = FolderState {
+            provenance: self.provenance.as_ref(),
+            lists: &self.lists,
+            volumes: &self.volumes,
+            log_bytes: self.log.bytes(),
+            manifest_lines,
+        };
+        let text = toml::to_string(&Saved::of(c, &state)?)
+            .map_err(|e| Error::Failed(format!("the checkpoint of time {}: {e}", c.index)))?;
+        let path = self.out.join(resume::file_name(c.index));
+        io::write_atomic(&path, |w| w.write_all(text.as_bytes()))?;
+        if self.stop_after == Some(StopAfter::Time(c.index)) {
+            io::interrupt();
+        }
+        Ok(())
     }
 }
 
@@ -204,12 +297,16 @@ where
     }
 
     fn scans(&mut self, scans: &[Scan<D>], segmented: &[Segmented]) -> Result<()> {
+        // A resumed run's folder has them already (written before its first complete time).
+        let resuming = self.pending.is_some();
         let mut series = Vec::new();
         for (t, (scan, d)) in scans.iter().zip(segmented).enumerate() {
             let name = format!("scans/scan_{t:03}.vti");
-            write_scan(&self.out.join(&name), d)?;
-            let frame = io::world_frame_of(Path::new(&scan.name));
-            write_scan_nifti(&self.out.join("scans"), t, d, frame)?;
+            if !resuming {
+                write_scan(&self.out.join(&name), d)?;
+                let frame = io::world_frame_of(Path::new(&scan.name));
+                write_scan_nifti(&self.out.join("scans"), t, d, frame)?;
+            }
             series.push((scan.time, name));
             self.sizes.push(ScanSize {
                 segmented: mask_measure(&d.ventricles),
@@ -222,15 +319,20 @@ where
                 p.inputs.push(checksum(Path::new(&scan.name))?);
             }
         }
+        if let Some(pending) = &self.pending {
+            let then = pending.saved.last().map_or(&[][..], |s| &s.inputs[..]);
+            let now = self.provenance.as_ref().map_or(&[][..], |p| &p.inputs[..]);
+            return resume::same_inputs(&self.out, then, now);
+        }
         io::write_pvd(&self.out.join("scans.pvd"), &series)
     }
 
     fn initial(&mut self, s: &Start<'_, D>) -> Result<()> {
         let name = "steps/step_0000.vtu".to_string();
         self.write_mesh(&name, s.mesh, &s.mesh.points, s.time)?;
-        self.series.push((s.time, name.clone()));
-        self.deformed.push((s.time, name.clone()));
-        self.at_times.push((s.time, name));
+        self.lists.series.push((s.time, name.clone()));
+        self.lists.deformed.push((s.time, name.clone()));
+        self.lists.at_times.push((s.time, name));
         let zeros = vec![0.0; s.boundary.points.len()];
         let fields = boundary_fields(&zeros, &zeros, &zeros);
         self.write_boundary(0, s.time, s.boundary, fields)?;
@@ -246,21 +348,31 @@ where
         let name = format!("steps/step_{g:04}.vtu");
         self.write_mesh(&raw_name, s.deformed, s.initial_points, s.time)?;
         self.write_mesh(&name, s.improved, s.initial_points, s.time)?;
-        self.deformed.push((s.time, raw_name));
-        self.series.push((s.time, name));
-        self.write_series()
+        self.lists.deformed.push((s.time, raw_name));
+        self.lists.series.push((s.time, name));
+        self.write_series()?;
+        if self.stop_after == Some(StopAfter::Step(g)) {
+            io::interrupt();
+        }
+        Ok(())
     }
 
     fn time(&mut self, r: &Reached<'_, D>) -> Result<()> {
         let t = r.index;
         // The mesh at a scan time is the last improved step's: list that file, no copy.
         let close = |a: f64| (a - r.time).abs() <= 1e-9 * r.time.abs().max(1.0);
-        match self.series.last().filter(|(st, _)| close(*st)).cloned() {
-            Some((_, name)) => self.at_times.push((r.time, name)),
+        match self
+            .lists
+            .series
+            .last()
+            .filter(|(st, _)| close(*st))
+            .cloned()
+        {
+            Some((_, name)) => self.lists.at_times.push((r.time, name)),
             _ => {
                 let name = format!("steps/time_{t:03}.vtu");
                 self.write_mesh(&name, r.mesh, r.initial_points, r.time)?;
-                self.at_times.push((r.time, name));
+                self.lists.at_times.push((r.time, name));
             }
         }
         let signed = signed_normal_displacement(r.previous, r.boundary)
@@ -292,6 +404,14 @@ where
 
     fn record(&mut self, record: &Record) -> Result<()> {
         self.write_record(record)
+    }
+
+    fn checkpoint(&mut self, c: &Checkpoint<'_, D>) -> Result<()> {
+        self.write_checkpoint(c)
+    }
+
+    fn resume(&mut self) -> Result<Vec<Restart<D>>> {
+        self.take_pending()
     }
 
     fn finish(&mut self, record: &Record) -> Result<()> {
@@ -508,18 +628,70 @@ impl Figures<3> for Dim<3> {
     }
 }
 
-/// The run's log: `log.txt` in the output folder, and the progress line unless quiet.
+/// The run's log: `log.txt` in the output folder, and the progress line unless quiet. A
+/// resumed run's log is muted until the run reaches where the interrupted one stopped (its
+/// lines up to there are in the file already).
 struct Log {
-    file: std::fs::File,
+    file: Option<std::fs::File>,
     bar: ProgressBar,
     quiet: bool,
+    muted: bool,
 }
 
 impl Log {
     fn new(out: &Path, quiet: bool) -> Result<Self> {
         let path = out.join("log.txt");
         let file = std::fs::File::create(&path).map_err(|e| Error::io(&path, e))?;
-        let bar = if quiet {
+        Ok(Log {
+            file: Some(file),
+            bar: Self::bar(quiet),
+            quiet,
+            muted: false,
+        })
+    }
+
+    /// The log of a resumed run, muted until [`Log::reopen`].
+    fn replaying(quiet: bool) -> Self {
+        Log {
+            file: None,
+            bar: Self::bar(quiet),
+            quiet,
+            muted: true,
+        }
+    }
+
+    /// Cuts the log file `path` to its first `bytes` and appends to it from now on.
+    fn reopen(&mut self, path: &Path, bytes: u64) -> Result<()> {
+        let file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(path)
+            .map_err(|e| Error::io(path, e))?;
+        file.set_len(bytes).map_err(|e| Error::io(path, e))?;
+        self.file = Some(file);
+        self.muted = false;
+        Ok(())
+    }
+
+    /// The length of the log file so far.
+    fn bytes(&self) -> u64 {
+        let meta = self.file.as_ref().and_then(|f| f.metadata().ok());
+        meta.map_or(0, |m| m.len())
+    }
+
+    /// A message for the user that is not part of the log file.
+    fn notice(&self, msg: &str) {
+        if self.quiet {
+            return;
+        }
+        if self.bar.is_hidden() {
+            eprintln!("{msg}");
+        } else {
+            self.bar.println(msg);
+        }
+    }
+
+    fn bar(quiet: bool) -> ProgressBar {
+        if quiet {
             ProgressBar::hidden()
         } else {
             let b = ProgressBar::new_spinner();
@@ -529,23 +701,20 @@ impl Log {
             );
             b.enable_steady_tick(std::time::Duration::from_millis(200));
             b
-        };
-        Ok(Log { file, bar, quiet })
+        }
     }
 
     /// A decision or result: to the log file and above the progress line.
     fn line(&mut self, msg: &str) {
-        // The log is a record for the user; a failed write must not stop the run.
-        let _ = writeln!(self.file, "{msg}");
-        if self.quiet {
+        if self.muted {
             return;
         }
-        if self.bar.is_hidden() {
-            // Not a terminal (a pipe or a log file): plain lines.
-            eprintln!("{msg}");
-        } else {
-            self.bar.println(msg);
+        if let Some(f) = &mut self.file {
+            // The log is a record for the user; a failed write must not stop the run.
+            let _ = writeln!(f, "{msg}");
         }
+        // Not a terminal (a pipe or a log file): plain lines.
+        self.notice(msg);
     }
 }
 

@@ -18,6 +18,7 @@ mod folder;
 mod initial;
 mod measures;
 mod prepare;
+mod resume;
 mod scan;
 mod scenario;
 mod sink;
@@ -35,9 +36,10 @@ pub use measures::{
     ventricle_measures,
 };
 pub use prepare::{prepare, Scans};
+pub use resume::StopAfter;
 pub use scan::{Evolution, Scan, Segmented};
 pub use scenario::{ScanEntry, Scenario};
-pub use sink::{MemorySink, Reached, Sink, Start, Step};
+pub use sink::{Checkpoint, MemorySink, Reached, Restart, Sink, Start, Step};
 pub use track::{track, Tracking};
 
 use crate::geometry::{Dim, Dimension};

@@ -2,7 +2,9 @@
 //! [`Sink`] for every decision, stage, prepared scan, accepted step and reached time; the
 //! output folder ([`OutputFolder`](super::OutputFolder)) is one sink, [`MemorySink`] (for
 //! tests and notebooks) another. Every method but [`Sink::note`] has a default that does
-//! nothing.
+//! nothing. After every complete time the sink gets a [`Checkpoint`], enough to continue the
+//! run from that time; a sink that kept one hands it back as a [`Restart`] when the run is
+//! resumed.
 
 use super::{Scan, Segmented};
 use crate::geometry::{Mesh, Point, Surface};
@@ -56,6 +58,48 @@ pub struct Reached<'a, const D: usize> {
     pub generation: usize,
 }
 
+/// The state of a run after a complete time (its files written and its record made): what
+/// the next time starts from.
+pub struct Checkpoint<'a, const D: usize> {
+    /// Index of the time (0 is the first scan).
+    pub index: usize,
+    /// The mesh at this time, improved.
+    pub mesh: &'a Mesh<D>,
+    /// The first-scan position of every mesh vertex (displacements are measured from them).
+    pub initial_points: &'a [Point<D>],
+    /// The tracked boundary at this time.
+    pub boundary: &'a Surface<D>,
+    /// The mesh vertex of every boundary point.
+    pub vertex_of: &'a [u32],
+    /// The mesh generation (0 for the initial mesh, one more at every remesh).
+    pub generation: usize,
+    /// Accepted steps so far over the run.
+    pub steps: usize,
+    /// The record so far.
+    pub record: &'a Record,
+}
+
+/// A [`Checkpoint`] handed back by a sink to resume a run from it.
+#[derive(Debug, Clone)]
+pub struct Restart<const D: usize> {
+    /// Index of the time (0 is the first scan).
+    pub index: usize,
+    /// The mesh at this time, improved.
+    pub mesh: Mesh<D>,
+    /// The first-scan position of every mesh vertex.
+    pub initial_points: Vec<Point<D>>,
+    /// The tracked boundary at this time.
+    pub boundary: Surface<D>,
+    /// The mesh vertex of every boundary point.
+    pub vertex_of: Vec<u32>,
+    /// The mesh generation.
+    pub generation: usize,
+    /// Accepted steps so far over the run.
+    pub steps: usize,
+    /// The record so far.
+    pub record: Record,
+}
+
 /// Receives a tracking run's results as they are made; an error stops the run.
 pub trait Sink<const D: usize> {
     /// A decision or a result, for the log.
@@ -81,6 +125,16 @@ pub trait Sink<const D: usize> {
     /// The record so far, after every time.
     fn record(&mut self, _record: &Record) -> Result<()> {
         Ok(())
+    }
+    /// The state after a complete time, to resume from (after [`Sink::record`]).
+    fn checkpoint(&mut self, _checkpoint: &Checkpoint<'_, D>) -> Result<()> {
+        Ok(())
+    }
+    /// Asked once, after [`Sink::scans`]: the checkpoints of the complete times of an
+    /// interrupted run to continue (every time from the first, in order), or none to start
+    /// afresh.
+    fn resume(&mut self) -> Result<Vec<Restart<D>>> {
+        Ok(Vec::new())
     }
     /// The end of the run, with the whole record (its `failure` says why a run stopped early).
     fn finish(&mut self, _record: &Record) -> Result<()> {

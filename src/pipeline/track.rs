@@ -15,7 +15,7 @@ use std::cell::RefCell;
 use super::events::{identities, Identity};
 use super::initial::{InitialMesh, Mesher};
 use super::scan::{level_set_measure, segment_all};
-use super::sink::{Reached, Sink, Start, Step};
+use super::sink::{Checkpoint, Reached, Restart, Sink, Start, Step};
 use super::truth::truth_distance;
 use super::{Scan, Segmented, TrackConfig, TrackError};
 use crate::adapt::remesh::{self, Tracked};
@@ -46,7 +46,9 @@ pub struct Tracking<const D: usize> {
 
 /// Tracks the ventricles through `scans` (Algorithm 1): everything the run makes goes to
 /// `sink` as it is made, so a run that fails part way has handed over what it completed; the
-/// record then says why it stopped (and the error is returned).
+/// record then says why it stopped (and the error is returned). After every complete time the
+/// sink gets a [`Checkpoint`]; when [`Sink::resume`] hands checkpoints back, the run continues
+/// after the last of them instead of starting at the first time.
 pub fn track<const D: usize>(
     scans: &[Scan<D>],
     config: &TrackConfig,
@@ -63,6 +65,7 @@ where
         }
     }
     sink.scans(&scans[..segmented.len()], &segmented)?;
+    let resumed = sink.resume()?;
     let conn = match config.boundary.topology {
         Topology::Adapt => Connectivity::Face,
         Topology::Preserve => Connectivity::Full,
@@ -71,25 +74,16 @@ where
         scans,
         segmented: &segmented,
         config,
-        record: Record {
-            name: String::new(),
-            description: String::new(),
-            dim: D,
-            initial_mesh: String::new(),
-            initial: None,
-            times: Vec::new(),
-            steps: Vec::new(),
-            failure: None,
-            volumes: Vec::new(),
-            provenance: None,
-        },
+        record: empty_record(D),
         meshes: Vec::new(),
         boundaries: Vec::new(),
         generations: Vec::new(),
         identities: identities(&segmented, conn),
     };
     // A scan that could not be segmented ends the run after the times before it.
-    let result = run.all_times(sink).and(seg_error.map_or(Ok(()), Err));
+    let result = run
+        .all_times(resumed, sink)
+        .and(seg_error.map_or(Ok(()), Err));
     if let Err(e) = &result {
         run.record.failure = Some(e.to_string());
         sink.note(&format!("failed: {e}"));
@@ -102,6 +96,22 @@ where
         generations: run.generations,
         record: run.record,
     })
+}
+
+/// The record of a run that has reached no time yet.
+fn empty_record(dim: usize) -> Record {
+    Record {
+        name: String::new(),
+        description: String::new(),
+        dim,
+        initial_mesh: String::new(),
+        initial: None,
+        times: Vec::new(),
+        steps: Vec::new(),
+        failure: None,
+        volumes: Vec::new(),
+        provenance: None,
+    }
 }
 
 /// At least two scans, times increasing, one grid.
@@ -160,12 +170,77 @@ impl<const D: usize> Run<'_, D>
 where
     Dim<D>: Dimension<D> + Contour<D> + Mesher<D>,
 {
-    fn all_times(&mut self, sink: &mut dyn Sink<D>) -> Result<()> {
-        let mut now = self.start(sink)?;
-        for t in 1..self.segmented.len() {
+    fn all_times(&mut self, resumed: Vec<Restart<D>>, sink: &mut dyn Sink<D>) -> Result<()> {
+        let mut now = match self.restore(resumed)? {
+            Some(now) => now,
+            None => self.start(sink)?,
+        };
+        for t in self.meshes.len()..self.segmented.len() {
             self.reach(t, &mut now, sink)?;
         }
         Ok(())
+    }
+
+    /// The state after the last of `resumed` (the checkpoints of every complete time, in
+    /// order), the record and the meshes of those times; none to start afresh.
+    fn restore(&mut self, resumed: Vec<Restart<D>>) -> Result<Option<Current<D>>> {
+        let Some(last) = resumed.last() else {
+            return Ok(None);
+        };
+        let in_order = resumed.iter().enumerate().all(|(i, r)| r.index == i);
+        if !in_order
+            || last.index >= self.segmented.len()
+            || last.record.times.len() != resumed.len()
+        {
+            return Err(Error::BadInput(format!(
+                "the checkpoints to resume from (times 0 to {}) do not fit the {} segmented \
+                 scans of this run",
+                last.index,
+                self.segmented.len()
+            )));
+        }
+        self.record = last.record.clone();
+        let mut now = None;
+        for r in resumed {
+            self.meshes.push(r.mesh.clone());
+            self.boundaries.push(r.boundary.clone());
+            self.generations.push(r.generation);
+            now = Some(r);
+        }
+        let Some(r) = now else { return Ok(None) };
+        let init = InitialMesh {
+            mesh: r.mesh,
+            surface: r.boundary,
+            vertex_of: r.vertex_of,
+            note: String::new(),
+        };
+        let mut now = current(init)?;
+        if r.initial_points.len() != now.mesh.n_points() {
+            return Err(Error::BadInput(format!(
+                "the checkpoint of time {} has {} first-scan positions for {} mesh vertices",
+                r.index,
+                r.initial_points.len(),
+                now.mesh.n_points()
+            )));
+        }
+        now.initial_points = r.initial_points;
+        now.generation = r.generation;
+        now.steps = r.steps;
+        Ok(Some(now))
+    }
+
+    /// Hands the state after time `t` to the sink.
+    fn checkpoint(&self, t: usize, now: &Current<D>, sink: &mut dyn Sink<D>) -> Result<()> {
+        sink.checkpoint(&Checkpoint {
+            index: t,
+            mesh: &now.mesh,
+            initial_points: &now.initial_points,
+            boundary: &now.boundary,
+            vertex_of: &now.vertex_of,
+            generation: now.generation,
+            steps: now.steps,
+            record: &self.record,
+        })
     }
 
     /// The initial mesh of the first time, checked against the segmentation.
@@ -196,6 +271,7 @@ where
         self.boundaries.push(now.boundary.clone());
         self.generations.push(0);
         sink.record(&self.record)?;
+        self.checkpoint(0, &now, sink)?;
         Ok(now)
     }
 
@@ -363,7 +439,7 @@ where
         self.meshes.push(now.mesh.clone());
         self.boundaries.push(now.boundary.clone());
         self.generations.push(now.generation);
-        Ok(())
+        self.checkpoint(t, now, sink)
     }
 
     /// The ventricle components of time `t` (the last time row), for the log.

@@ -4,7 +4,7 @@
 use super::metric::{inverse_mean_ratio, CellQuality};
 use crate::geometry::{simplex_angles, Dim, Dimension, Mesh};
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Histogram bin edges: bins of 0.2 from 1 to 3, then one bin for everything above 3.
 pub const HISTOGRAM_EDGES: [f64; 11] = [1.0, 1.2, 1.4, 1.6, 1.8, 2.0, 2.2, 2.4, 2.6, 2.8, 3.0];
@@ -26,7 +26,7 @@ where
 
 /// Quality statistics of a mesh, as in the paper's Tables 1-4. Inverted cells are left out of
 /// every figure except `inverted`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct QualityStats {
     /// Number of cells.
     pub cells: usize,

@@ -23,6 +23,7 @@ mod mesh_surface;
 mod meshing_surfaces;
 mod pipeline;
 mod reference_meshes;
+mod resume;
 mod topology;
 mod track;
 mod tracking;
