@@ -35,6 +35,11 @@ pub struct Args {
     /// What --tol applies to: relative, or Mesquite's successive-improvement.
     #[arg(long, value_enum, default_value_t)]
     pub stop: crate::quality::StoppingRule,
+    /// Flip negatively oriented cells of a mesh with mixed orientation when reading (as
+    /// `mesh`, `warp`, `quality` and `convert` do); inverted cells are untangled instead
+    /// (`--method untangle`).
+    #[arg(long)]
+    pub fix_orientation: bool,
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
@@ -65,7 +70,10 @@ pub fn run(mut args: Args) -> Result<()> {
     let mut improver = Improver::new(args.method);
     improver.newton.tol = args.tol;
     improver.newton.stop = args.stop;
-    match read_mesh(&args.input, &ReadOptions::default())? {
+    let opts = ReadOptions {
+        fix_orientation: args.fix_orientation,
+    };
+    match read_mesh(&args.input, &opts)? {
         AnyMesh::D2(m) => run_d(m, &improver, &args, ext),
         AnyMesh::D3(m) => run_d(m, &improver, &args, ext),
     }
