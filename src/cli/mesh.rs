@@ -84,9 +84,12 @@ pub struct Args {
     #[arg(long)]
     pub size: Option<f64>,
     /// Grading: the edge length grows by G per unit of distance from the boundary (0:
-    /// uniform). In 3D the lattice coarsens by octree levels inside the domain.
-    #[arg(long, default_value_t = TriangulateOptions::default().grade)]
-    pub grade: f64,
+    /// uniform). In 3D the lattice coarsens by octree levels inside the domain. Default: in
+    /// 2D without --max-area or --size, 0.3 (a scenario's default), so that the size follows
+    /// the boundary's spacing there and the cell count grows with the boundary's, not its
+    /// square; otherwise 0.
+    #[arg(long)]
+    pub grade: Option<f64>,
     /// Ventricles as holes or as a CSF region (`cavity`, the 3D name, is the same as `holes`).
     #[arg(long, value_enum, default_value_t = TriangulateOptions::default().regions)]
     pub regions: RegionMode,
@@ -263,10 +266,9 @@ pub fn run(args: Args) -> Result<()> {
             return Err(Error::BadInput(format!("--size {h} must be positive")));
         }
     }
-    if !(args.grade >= 0.0 && args.grade.is_finite()) {
+    if let Some(g) = args.grade.filter(|g| !(*g >= 0.0 && g.is_finite())) {
         return Err(Error::BadInput(format!(
-            "--grade {} must be a non-negative number",
-            args.grade
+            "--grade {g} must be a non-negative number"
         )));
     }
     match read_input(&args.boundary, args.spacing)? {
@@ -326,6 +328,41 @@ fn cause_counts(r: &TriangulateReport) -> [(&'static str, usize); 5] {
     c
 }
 
+/// Peak bytes per triangle of a uniform 2D refinement (spade's triangulation with its edges,
+/// the mesh and its quality table; about 110 were measured on a 10,000-point circle).
+const BYTES_PER_TRIANGLE: u128 = 100;
+
+/// A uniform mesh of the loops `s` has at least (domain area) / (largest triangle area)
+/// triangles: refused before refinement when that many do not fit the memory budget. The
+/// default area is bounded below by the equilateral triangle on the longest segment.
+fn check_uniform_budget(path: &Path, s: &Surface<2>, max_area: Option<f64>) -> Result<()> {
+    let (mut twice_area, mut longest) = (0.0f64, 0.0f64);
+    for f in s.facets.chunks_exact(2) {
+        let (a, b) = (s.points[f[0] as usize], s.points[f[1] as usize]);
+        twice_area += a.x * b.y - a.y * b.x;
+        longest = longest.max((b - a).norm());
+    }
+    let cell = max_area.unwrap_or(TriangulateOptions::area_for_size(longest));
+    let at_least = 0.5 * twice_area.abs() / cell;
+    if !(at_least.is_finite() && cell > 0.0) {
+        return Ok(());
+    }
+    crate::budget::check(
+        || {
+            format!(
+                "{}: a uniform mesh of area {:.4e} with triangles of at most {cell:.4e} \
+                 (at least {at_least:.3e} triangles; give a larger --size or --max-area, or \
+                 --grade)",
+                path.display(),
+                0.5 * twice_area.abs()
+            )
+        },
+        at_least as u128,
+        BYTES_PER_TRIANGLE,
+    )?;
+    Ok(())
+}
+
 /// Meshes 2D loops with triangles (constrained Delaunay refinement).
 fn run_2d(args: &Args, mut surface: Surface<2>) -> Result<()> {
     if args.fix_orientation {
@@ -333,12 +370,18 @@ fn run_2d(args: &Args, mut surface: Surface<2>) -> Result<()> {
     }
     let defaults = TriangulateOptions::default();
     let min_angle = args.min_angle.unwrap_or(defaults.min_angle);
+    let max_area = (args.max_area).or(args.size.map(TriangulateOptions::area_for_size));
+    let grade = args.grade.unwrap_or(match max_area {
+        None => crate::pipeline::DEFAULT_GRADE_2D,
+        Some(_) => defaults.grade,
+    });
+    if grade == 0.0 {
+        check_uniform_budget(&args.boundary, &surface, max_area)?;
+    }
     let opts = TriangulateOptions {
         min_angle,
-        max_area: args
-            .max_area
-            .or(args.size.map(TriangulateOptions::area_for_size)),
-        grade: args.grade,
+        max_area,
+        grade,
         regions: args.regions,
         split_boundary: args.split_boundary,
         max_vertices: args.max_vertices.unwrap_or(defaults.max_vertices),
@@ -458,7 +501,7 @@ fn run_3d(args: &Args, input: Input) -> Result<()> {
     let opts = StuffingOptions {
         size,
         split_prescribed: !args.no_split,
-        grade: args.grade,
+        grade: args.grade.unwrap_or(0.0),
         ..Default::default()
     };
     let t0 = Instant::now();
