@@ -7,6 +7,7 @@ mod adapt_boundary;
 mod boundary_cli;
 mod carry;
 mod cli_fixes;
+mod cli_limits;
 mod dicom_cli;
 mod fuzz_readers;
 mod hostile;
