@@ -157,6 +157,30 @@ pub enum WarpError {
         /// The schedule position, `leg + along`.
         position: f64,
     },
+    /// The steps' progress toward a target fell so low that the step limit would be reached
+    /// well before it.
+    #[error(
+        "the warp stalled: the last {window} steps moved the boundary {moved:.3e} of the way \
+         from target {leg} to target {} (now at {along:.6}, {steps} steps accepted); even at \
+         ten times that pace the {left} steps left of the step limit (--max-steps) would not \
+         get there: the motion is not reachable without inverting a cell; improve the mesh \
+         between steps (--improve), remesh, or raise --max-steps",
+        .leg + 1
+    )]
+    Stalled {
+        /// Steps accepted.
+        steps: usize,
+        /// The leg: from target `leg` to target `leg + 1`.
+        leg: usize,
+        /// The position on the leg, 0 to 1.
+        along: f64,
+        /// How far the last `window` steps moved along the leg.
+        moved: f64,
+        /// The steps measured.
+        window: usize,
+        /// Steps left before the step limit.
+        left: usize,
+    },
     /// A step still inverts cells after the most halvings allowed.
     #[error(
         "halving limit reached: step {step} toward target {target} from schedule position \
@@ -230,6 +254,7 @@ impl WarpError {
             | NotConverged { .. }
             | Breakdown
             | StepLimit { .. }
+            | Stalled { .. }
             | HalvingLimit { .. }
             | HookChangedTopology { .. }
             | HookMovedPrescribed { .. }

@@ -262,8 +262,10 @@ where
             continue;
         }
         let leg = Leg { k, source, target };
-        // Position t on the leg: the boundary is source + t (target - source).
+        // Position t on the leg: the boundary is source + t (target - source); `along` holds
+        // it after every step of the leg.
         let mut t = 0.0f64;
+        let mut along = vec![t];
         while t < 1.0 {
             if steps.len() >= opts.max_steps {
                 return Err(WarpError::StepLimit {
@@ -280,9 +282,46 @@ where
             check_hook(mesh, &deformed, part, &info)?;
             observer(&info, &deformed, mesh)?;
             steps.push(info);
+            along.push(t);
+            check_progress(&along, k, steps.len(), opts.max_steps)?;
         }
     }
     Ok(steps)
+}
+
+/// Steps over which the progress along a leg is measured.
+const STALL_WINDOW: usize = 10;
+
+/// How many times faster than over the window the warp would have to go to be given the
+/// rest of its step budget.
+const STALL_MARGIN: f64 = 10.0;
+
+/// Stops a warp that converges short of its target: when even at ten times the pace of its
+/// last [`STALL_WINDOW`] steps (positions `along` on leg `k`) the steps left of `max_steps`
+/// would not reach the leg's end, the step limit is certain to come first, so it is reported
+/// now ([`WarpError::Stalled`], exit 1) rather than after hundreds of ever smaller steps.
+fn check_progress(along: &[f64], k: usize, steps: usize, max_steps: usize) -> Result<()> {
+    let n = along.len();
+    let t = along[n - 1];
+    let left = max_steps.saturating_sub(steps);
+    // At the limit itself the step limit says so.
+    if n <= STALL_WINDOW || t >= 1.0 || left == 0 {
+        return Ok(());
+    }
+    let moved = t - along[n - 1 - STALL_WINDOW];
+    let reach = moved / STALL_WINDOW as f64 * STALL_MARGIN * left as f64;
+    if reach >= 1.0 - t {
+        return Ok(());
+    }
+    Err(WarpError::Stalled {
+        steps,
+        leg: k,
+        along: t,
+        moved,
+        window: STALL_WINDOW,
+        left,
+    }
+    .into())
 }
 
 /// One leg of the schedule: from `source` (target `k`, the initial mesh for 0) to `target`
@@ -505,6 +544,32 @@ mod tests {
 
     fn affine<const D: usize>(m: &Jacobian<D>, b: &Point<D>, x: &Point<D>) -> Point<D> {
         m * x + b
+    }
+
+    #[test]
+    fn a_warp_converging_short_of_its_target_is_stopped_as_stalled() {
+        // Steps halving toward 2/3 of the leg: the pace falls geometrically.
+        let mut along = vec![0.0];
+        let mut stalled = None;
+        for step in 1..200 {
+            let t = along[along.len() - 1];
+            along.push(t + 0.5 * (2.0 / 3.0 - t));
+            if let Err(e) = check_progress(&along, 0, step, 200) {
+                stalled = Some((step, e.exit_code()));
+                break;
+            }
+        }
+        let (step, code) = stalled.expect("stopped");
+        assert_eq!(code, 1);
+        assert!(
+            (STALL_WINDOW..40).contains(&step),
+            "stopped early, at step {step}"
+        );
+        // Even small steps at a steady pace that reaches the end within the budget go on.
+        let steady: Vec<f64> = (0..=150).map(|i| i as f64 / 160.0).collect();
+        assert!(check_progress(&steady, 0, 150, 200).is_ok());
+        // Fewer steps than the window: not judged yet.
+        assert!(check_progress(&[0.0, 1e-9], 0, 1, 200).is_ok());
     }
 
     /// Warps with no hook, collecting the meshes after each step.

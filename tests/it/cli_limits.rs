@@ -1,7 +1,7 @@
 //! Commands that used to blow up or mislead on small inputs: `improve` pointed to a
 //! `--fix-orientation` it did not accept; `mesh` on a finely sampled circle made a uniform mesh
 //! of (boundary points)^2 cells; a warp toward an unreachable target wrote a file pair per tiny
-//! step.
+//! step until a limit (it now stops once its pace shows that the step limit comes first).
 
 use std::path::Path;
 
@@ -111,9 +111,9 @@ fn a_uniform_mesh_beyond_the_memory_budget_is_refused_before_refinement() {
     assert!(!out.exists());
 }
 
-/// A 50-vertex square mesh and a target moving one boundary vertex across the square and far
-/// beyond: unreachable without inverting a cell.
-fn square_and_far_target(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
+/// A 50-vertex square mesh and a target moving one boundary vertex by `dy` across the square
+/// and beyond: unreachable without inverting a cell.
+fn square_and_far_target(dir: &Path, dy: f64) -> (std::path::PathBuf, std::path::PathBuf) {
     let n = 6;
     // Counter-clockwise: the bottom side, the right, the top, the left; vertex 3 is (0.5, 0).
     let side = |k: usize, f: f64| [(f, 0.0), (1.0, f), (1.0 - f, 1.0), (0.0, 1.0 - f)][k];
@@ -128,16 +128,17 @@ fn square_and_far_target(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf)
     std::fs::write(&csv, text).unwrap();
     let mesh = dir.join("square.vtu");
     let args = ["mesh", "-q", "--boundary", s(&csv), "--size", "0.25"];
-    let (code, _, err) = ventrack(&[&args[..], &["--grade", "0", "--out", s(&mesh)]].concat());
+    let (code, _, err) =
+        ventrack(&[&args[..], &["--grade", "0", "--force", "--out", s(&mesh)]].concat());
     assert_eq!(code, 0, "{err}");
     let m = ventrack::io::read_mesh_d::<2>(&mesh, &Default::default()).unwrap();
     assert!(m.n_points() < 60, "a small mesh: {}", m.n_points());
     let mut target = String::from("id,x,y\n");
     for (id, p) in m.points.iter().enumerate().take(pts.len()) {
-        let y = if id == 3 { p.y + 2.5 } else { p.y };
+        let y = if id == 3 { p.y + dy } else { p.y };
         target += &format!("{id},{:?},{y:?}\n", p.x);
     }
-    let t = dir.join("target.csv");
+    let t = dir.join(format!("target{dy}.csv"));
     std::fs::write(&t, target).unwrap();
     (mesh, t)
 }
@@ -145,8 +146,8 @@ fn square_and_far_target(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf)
 #[test]
 fn a_warp_toward_an_unreachable_target_stops_at_a_limit_with_bounded_files() {
     let dir = tempfile::tempdir().unwrap();
-    let (mesh, target) = square_and_far_target(dir.path());
-    for (max_steps, limit) in [("10", "--max-steps"), ("200", "halving limit")] {
+    for (dy, max_steps, limit) in [(2.5, "10", "--max-steps"), (5.0, "200", "stalled")] {
+        let (mesh, target) = square_and_far_target(dir.path(), dy);
         let out = dir.path().join(format!("w{max_steps}"));
         let args = ["warp", "-q", "--mesh", s(&mesh), "--targets", s(&target)];
         let more = ["--max-steps", max_steps, "--out", s(&out)];
@@ -161,5 +162,8 @@ fn a_warp_toward_an_unreachable_target_stops_at_a_limit_with_bounded_files() {
             files <= 2 * steps + 5,
             "{files} files for at most {steps} steps"
         );
+        // Stalled: it stops as soon as its pace makes the target unreachable, within tens of
+        // steps, not after the hundreds of ever smaller ones before the halving limit.
+        assert!(files <= 2 * 60 + 5, "{files} files");
     }
 }
