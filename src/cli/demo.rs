@@ -69,6 +69,7 @@ pub fn run(args: Args) -> Result<()> {
                 force: true,
                 quiet: args.print.quiet,
                 provenance: Some(super::run::provenance(&scenario, &s)?),
+                ..RunOptions::default()
             },
         )?;
         lines.push(format!(

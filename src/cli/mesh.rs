@@ -343,6 +343,41 @@ fn cause_counts(r: &TriangulateReport) -> [(&'static str, usize); 5] {
     c
 }
 
+/// Peak bytes per triangle of a uniform 2D refinement (spade's triangulation with its edges,
+/// the mesh and its quality table; about 110 were measured on a 10,000-point circle).
+const BYTES_PER_TRIANGLE: u128 = 100;
+
+/// A uniform mesh of the loops `s` has at least (domain area) / (largest triangle area)
+/// triangles: refused before refinement when that many do not fit the memory budget. The
+/// default area is bounded below by the equilateral triangle on the longest segment.
+fn check_uniform_budget(path: &Path, s: &Surface<2>, max_area: Option<f64>) -> Result<()> {
+    let (mut twice_area, mut longest) = (0.0f64, 0.0f64);
+    for f in s.facets.chunks_exact(2) {
+        let (a, b) = (s.points[f[0] as usize], s.points[f[1] as usize]);
+        twice_area += a.x * b.y - a.y * b.x;
+        longest = longest.max((b - a).norm());
+    }
+    let cell = max_area.unwrap_or(TriangulateOptions::area_for_size(longest));
+    let at_least = 0.5 * twice_area.abs() / cell;
+    if !(at_least.is_finite() && cell > 0.0) {
+        return Ok(());
+    }
+    crate::budget::check(
+        || {
+            format!(
+                "{}: a uniform mesh of area {:.4e} with triangles of at most {cell:.4e} \
+                 (at least {at_least:.3e} triangles; give a larger --size or --max-area, or \
+                 --grade)",
+                path.display(),
+                0.5 * twice_area.abs()
+            )
+        },
+        at_least as u128,
+        BYTES_PER_TRIANGLE,
+    )?;
+    Ok(())
+}
+
 /// Meshes 2D loops with triangles (constrained Delaunay refinement).
 fn run_2d(args: &Args, mut surface: Surface<2>) -> Result<()> {
     if args.fix_orientation {
@@ -350,12 +385,15 @@ fn run_2d(args: &Args, mut surface: Surface<2>) -> Result<()> {
     }
     let defaults = TriangulateOptions::default();
     let min_angle = args.min_angle.unwrap_or(defaults.min_angle);
+    let max_area = (args.max_area).or(args.size.map(TriangulateOptions::area_for_size));
+    let grade = grade(args, 2);
+    if grade == 0.0 {
+        check_uniform_budget(&args.boundary, &surface, max_area)?;
+    }
     let opts = TriangulateOptions {
         min_angle,
-        max_area: args
-            .max_area
-            .or(args.size.map(TriangulateOptions::area_for_size)),
-        grade: grade(args, 2),
+        max_area,
+        grade,
         regions: args.regions,
         split_boundary: args.split_boundary,
         max_vertices: args.max_vertices.unwrap_or(defaults.max_vertices),
