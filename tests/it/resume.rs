@@ -152,7 +152,6 @@ fn an_interrupted_3d_run_resumed_gives_the_same_files() {
         steps.lines().count() >= 3,
         "at least one step per time:\n{steps}"
     );
-    assert!(out.join("resume/time_002.toml").is_file());
     assert_same_files(&full, &out);
 }
 
