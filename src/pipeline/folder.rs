@@ -21,6 +21,7 @@ use crate::image::{mask_measure, Volume};
 use crate::io::record::{write_record, InputChecksum, Provenance, Record, VolumeRow};
 use crate::io::{self, Fields, NiftiCopy, VtiArray, WorldFrame};
 use crate::quality::cell_qualities;
+use crate::report::ScanView;
 use crate::{Error, Result};
 
 /// How a run's output folder behaves.
@@ -54,8 +55,8 @@ pub struct OutputFolder {
     boundaries: Vec<(f64, String)>,
     provenance: Option<Provenance>,
     sizes: Vec<ScanSize>,
-    /// Every scan's image (after registration), for the boundary overlays.
-    images: Vec<Volume>,
+    /// Every scan's image (after registration) and world frame, for the figures over it.
+    images: Vec<(Volume, WorldFrame)>,
     volumes: Vec<VolumeRow>,
     /// The first time's boundary (a `Surface<D>`), for the displacement since the first.
     first: Option<Box<dyn Any>>,
@@ -155,6 +156,14 @@ impl OutputFolder {
         self.write_series()
     }
 
+    /// The scan of time `t` as the figures draw it.
+    fn scan_view(&self, t: usize) -> Option<ScanView<'_>> {
+        self.images.get(t).map(|(image, frame)| ScanView {
+            image,
+            frame: *frame,
+        })
+    }
+
     /// The volume row of time `t` from its tracked boundary, and the volume figure so far.
     fn add_volumes<const D: usize>(&mut self, t: usize, time: f64, b: &Surface<D>) -> Result<()>
     where
@@ -164,12 +173,16 @@ impl OutputFolder {
         let total: f64 = ventricles.iter().sum();
         let size = self.sizes.get(t).copied();
         let (evans, fohr) = <Dim<D> as Figures<D>>::horn_ratios(b);
-        if let Some(image) = self.images.get(t) {
+        if let Some((image, frame)) = self.images.get(t) {
             let path = self
                 .out
                 .join(format!("figures/boundary_on_scan_{t:03}.png"));
             let title = format!("tracked boundary on scan {t} (t = {time})");
-            <Dim<D> as Figures<D>>::overlay(&path, &title, image, b)?;
+            let scan = ScanView {
+                image,
+                frame: *frame,
+            };
+            <Dim<D> as Figures<D>>::overlay(&path, &title, scan, b)?;
         }
         self.volumes.push(VolumeRow {
             index: t,
@@ -215,7 +228,7 @@ where
                 segmented: mask_measure(&d.ventricles),
                 truth: scan.truth.as_ref().map(mask_measure),
             });
-            self.images.push(d.image.clone());
+            self.images.push((d.image.clone(), frame));
         }
         if let Some(p) = &mut self.provenance {
             for scan in scans {
@@ -237,7 +250,8 @@ where
         self.first = Some(Box::new(s.boundary.clone()));
         self.add_volumes(0, s.time, s.boundary)?;
         let title = format!("initial mesh (t = {})", s.time);
-        <Dim<D> as Figures<D>>::mesh(&self.out.join("figures/mesh_000.png"), &title, s.mesh)
+        let path = self.out.join("figures/mesh_000.png");
+        <Dim<D> as Figures<D>>::mesh(&path, &title, s.mesh, self.scan_view(0))
     }
 
     fn step(&mut self, s: &Step<'_, D>) -> Result<()> {
@@ -287,6 +301,7 @@ where
             &self.out.join(format!("figures/mesh_{t:03}.png")),
             &format!("mesh at t = {}, improved", r.time),
             r.mesh,
+            self.scan_view(t),
         )
     }
 
@@ -439,8 +454,9 @@ fn histograms(path: &Path, rec: &Record) -> Result<()> {
 
 /// The figures and measures that differ by dimension.
 pub trait Figures<const D: usize> {
-    /// A picture of the mesh coloured by quality (2D; a 3D mesh is looked at in ParaView).
-    fn mesh(path: &Path, title: &str, mesh: &Mesh<D>) -> Result<()>;
+    /// A picture of the mesh coloured by quality, over the scan when given (2D: the mesh; 3D:
+    /// three orthogonal cuts through a ventricle over the scan's slices).
+    fn mesh(path: &Path, title: &str, mesh: &Mesh<D>, scan: Option<ScanView<'_>>) -> Result<()>;
     /// The boundary movement from one time to the next (in 3D projected on the x-y plane),
     /// with the signed normal displacement of each vertex.
     fn movement(
@@ -450,18 +466,30 @@ pub trait Figures<const D: usize> {
         to: &Surface<D>,
         signed: &[f64],
     ) -> Result<()>;
-    /// The tracked boundary over the scan (2D; a 3D one is looked at in ParaView).
-    fn overlay(path: &Path, title: &str, scan: &Volume, boundary: &Surface<D>) -> Result<()>;
+    /// The tracked boundary over the scan (in 3D cut by the same three planes as the mesh).
+    fn overlay(path: &Path, title: &str, scan: ScanView<'_>, boundary: &Surface<D>) -> Result<()>;
     /// Evans' index and the frontal-occipital horn ratio of an axial slice (2D only).
     fn horn_ratios(_boundary: &Surface<D>) -> (Option<f64>, Option<f64>) {
         (None, None)
     }
 }
 
+/// Each cell's inverse mean ratio for the figures, an inverted cell as infinity (the worst
+/// colour).
+fn figure_qualities<const D: usize>(mesh: &Mesh<D>) -> Vec<f64>
+where
+    Dim<D>: Dimension<D>,
+{
+    cell_qualities(mesh)
+        .iter()
+        .map(|c| if c.inverted { f64::INFINITY } else { c.q })
+        .collect()
+}
+
 impl Figures<2> for Dim<2> {
-    fn mesh(path: &Path, title: &str, mesh: &Mesh<2>) -> Result<()> {
-        let q: Vec<f64> = cell_qualities(mesh).iter().map(|c| c.q).collect();
-        crate::report::mesh_figure(path, title, mesh, &q)
+    fn mesh(path: &Path, title: &str, mesh: &Mesh<2>, scan: Option<ScanView<'_>>) -> Result<()> {
+        let frame = scan.map(|s| s.frame).unwrap_or_default();
+        crate::report::mesh_figure(path, title, mesh, &figure_qualities(mesh), frame)
     }
 
     fn movement(
@@ -474,7 +502,7 @@ impl Figures<2> for Dim<2> {
         crate::report::boundary_movement(path, title, &from.points, &to.points, signed)
     }
 
-    fn overlay(path: &Path, title: &str, scan: &Volume, boundary: &Surface<2>) -> Result<()> {
+    fn overlay(path: &Path, title: &str, scan: ScanView<'_>, boundary: &Surface<2>) -> Result<()> {
         crate::report::boundary_over_scan(path, title, scan, boundary)
     }
 
@@ -487,12 +515,12 @@ impl Figures<2> for Dim<2> {
 }
 
 impl Figures<3> for Dim<3> {
-    fn mesh(_: &Path, _: &str, _: &Mesh<3>) -> Result<()> {
-        Ok(())
+    fn mesh(path: &Path, title: &str, mesh: &Mesh<3>, scan: Option<ScanView<'_>>) -> Result<()> {
+        crate::report::mesh_cuts_figure(path, title, mesh, &figure_qualities(mesh), scan)
     }
 
-    fn overlay(_: &Path, _: &str, _: &Volume, _: &Surface<3>) -> Result<()> {
-        Ok(())
+    fn overlay(path: &Path, title: &str, scan: ScanView<'_>, boundary: &Surface<3>) -> Result<()> {
+        crate::report::boundary_cuts_figure(path, title, scan, boundary)
     }
 
     fn movement(

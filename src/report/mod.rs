@@ -1,16 +1,33 @@
 //! Figures of the paper's kinds, as PNG: quality histograms per step (Fig. 4/10/12/18),
-//! boundary movement arrows and distance per vertex index (Fig. 5/13/19), and the mesh at chosen
-//! steps (Fig. 3/9/17). Drawn with plotters into a pixel buffer, with the DejaVu Sans font
-//! embedded so that a fresh machine needs no system fonts.
+//! boundary movement arrows and distance per vertex index (Fig. 5/13/19), the mesh at every scan
+//! time (Fig. 3/9/17; in 3D three orthogonal cuts over the scan) and the tracked boundary over
+//! each scan. Drawn with plotters into a pixel buffer, with the DejaVu Sans font embedded so that
+//! a fresh machine needs no system fonts.
+//!
+//! # Orientation
+//! The letters at the sides of the mesh and scan figures name the patient's directions of the
+//! scan's world: RAS+ (NIfTI, and PNG/TIFF/VTK image data, which carry no anatomy and whose world
+//! is x to the right, y up) has +x toward the patient's right (R), +y anterior (A) and +z
+//! superior (S); a DICOM scan's LPS world has +x left (L) and +y posterior (P). Axes are drawn
+//! with world coordinates increasing to the right and upward, so an axial RAS+ figure is seen
+//! from above (the patient's right on the right, anterior at the top): the neurological
+//! convention. A 2D scan is taken as an axial slice (x, y).
 
 mod curves;
+mod cuts;
+mod slices;
 pub use curves::{curves, Curve};
+pub use cuts::{cut_mesh, cut_surface, CutPolygon, Plane};
+pub use slices::{boundary_cuts_figure, cut_centre, mesh_cuts_figure};
 
 use crate::geometry::{Mesh, Point};
-use crate::io::write_atomic;
+use crate::image::Volume;
+use crate::io::{write_atomic, WorldFrame};
 use crate::quality::HISTOGRAM_EDGES;
 use crate::{Error, Result};
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
 use std::sync::Once;
 
@@ -18,6 +35,25 @@ mod volumes;
 pub use volumes::volume_plot;
 
 const FONT: &str = "sans-serif";
+
+/// World axis names, in order.
+const AXIS_NAMES: [&str; 3] = ["x", "y", "z"];
+
+/// A drawing area of a figure.
+type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
+
+/// A chart with world axes in mm.
+type Chart<'a, 'b> =
+    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// A scan as the figures draw it: its image and the anatomical frame of its world.
+#[derive(Debug, Clone, Copy)]
+pub struct ScanView<'a> {
+    /// The image (world geometry in mm).
+    pub image: &'a Volume,
+    /// Which patient directions its world axes point to.
+    pub frame: WorldFrame,
+}
 
 fn register_font() {
     static ONCE: Once = Once::new();
@@ -27,12 +63,60 @@ fn register_font() {
     });
 }
 
+/// The figures' text at `px` pixels, rounded up to an even size. Plotters 0.3.7 (ab_glyph)
+/// places each glyph's bitmap at `(size / 2 + glyph top) as i32` below the text origin, which
+/// truncates toward zero: at an odd size the half pixel goes down for a glyph taller than half
+/// the size (digits) and up for a short one (a period, a comma), so the decimal point sat one
+/// pixel above the baseline and read as a middle dot. At an even size the sum is an integer and
+/// every glyph shares one baseline. The font is registered first: a style made before that
+/// would hold no font and draw nothing.
+fn text(px: u32) -> TextStyle<'static> {
+    register_font();
+    TextStyle::from((FONT, f64::from(px + px % 2)))
+}
+
+/// The patient directions at the negative and positive ends of world axis `axis` in `frame`.
+pub fn axis_letters(frame: WorldFrame, axis: usize) -> (&'static str, &'static str) {
+    match (frame, axis) {
+        (WorldFrame::Ras, 0) => ("L", "R"),
+        (WorldFrame::Lps, 0) => ("R", "L"),
+        (WorldFrame::Ras, 1) => ("P", "A"),
+        (WorldFrame::Lps, 1) => ("A", "P"),
+        _ => ("I", "S"),
+    }
+}
+
+/// The orientation letters at the middle of each side of `chart`, whose horizontal axis is
+/// world axis `u` and vertical axis `v` (see the module's orientation section).
+fn orientation_labels(
+    chart: &mut Chart<'_, '_>,
+    frame: WorldFrame,
+    (u, v): (usize, usize),
+) -> DrawResult {
+    let (xr, yr) = (chart.x_range(), chart.y_range());
+    let (dx, dy) = (0.04 * (xr.end - xr.start), 0.04 * (yr.end - yr.start));
+    let (xm, ym) = (0.5 * (xr.start + xr.end), 0.5 * (yr.start + yr.end));
+    let ((left, right), (bottom, top)) = (axis_letters(frame, u), axis_letters(frame, v));
+    let spots = [
+        (left, (xr.start + dx, ym)),
+        (right, (xr.end - dx, ym)),
+        (bottom, (xm, yr.start + dy)),
+        (top, (xm, yr.end - dy)),
+    ];
+    let style = text(16)
+        .color(&BLACK)
+        .pos(Pos::new(HPos::Center, VPos::Center));
+    chart.draw_series(spots.iter().map(|&(letter, at)| {
+        EmptyElement::at(at)
+            + Rectangle::new([(-10, -10), (10, 10)], WHITE.mix(0.85).filled())
+            + Rectangle::new([(-10, -10), (10, 10)], BLACK.stroke_width(1))
+            + Text::new(letter, (0, 1), style.clone())
+    }))?;
+    Ok(())
+}
+
 /// Draws into an RGB buffer of `size` with `draw`, then saves it as PNG at `path` atomically.
-fn render(
-    path: &Path,
-    size: (u32, u32),
-    draw: impl FnOnce(DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> DrawResult,
-) -> Result<()> {
+fn render(path: &Path, size: (u32, u32), draw: impl FnOnce(Area<'_>) -> DrawResult) -> Result<()> {
     register_font();
     let mut buf = vec![255u8; (size.0 * size.1 * 3) as usize];
     {
@@ -72,11 +156,13 @@ pub fn quality_histograms(path: &Path, panels: &[HistogramPanel]) -> Result<()> 
     }
     let cols = panels.len().min(2);
     let rows = panels.len().div_ceil(cols);
-    let size = (560 * cols as u32, 340 * rows as u32);
+    // 24 pixels for the figure's title (an 18 px line and its padding).
+    let size = (560 * cols as u32, 340 * rows as u32 + 24);
     let colours = [RGBColor(230, 120, 40), RGBColor(60, 110, 180)];
     render(path, size, |root| {
         root.fill(&WHITE)?;
-        let areas = root.split_evenly((rows, cols));
+        let body = root.titled("inverse mean ratio of the cells at each time", text(18))?;
+        let areas = body.split_evenly((rows, cols));
         for ((title, sets), area) in panels.iter().zip(areas) {
             let top = sets
                 .iter()
@@ -86,7 +172,7 @@ pub fn quality_histograms(path: &Path, panels: &[HistogramPanel]) -> Result<()> 
                 .max(1) as f64
                 * 3.0;
             let mut chart = ChartBuilder::on(&area)
-                .caption(title, (FONT, 16))
+                .caption(title, text(16))
                 .margin(8)
                 .x_label_area_size(40)
                 .y_label_area_size(55)
@@ -103,11 +189,11 @@ pub fn quality_histograms(path: &Path, panels: &[HistogramPanel]) -> Result<()> 
                         _ => "inf".into(),
                     }
                 })
-                .x_label_style((FONT, 10))
+                .x_label_style(text(12))
                 .y_label_formatter(&|y| format!("{y:.0}"))
                 .y_desc("cells (log scale)")
                 .x_desc("inverse mean ratio (1 = ideal; last bar: >= 3)")
-                .label_style((FONT, 11))
+                .label_style(text(12))
                 .draw()?;
             let width = 0.8 / sets.len().max(1) as f64;
             for (k, (label, counts)) in sets.iter().enumerate() {
@@ -132,7 +218,7 @@ pub fn quality_histograms(path: &Path, panels: &[HistogramPanel]) -> Result<()> 
                 .position(SeriesLabelPosition::UpperRight)
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK)
-                .label_font((FONT, 11))
+                .label_font(text(12))
                 .draw()?;
         }
         root.present()?;
@@ -154,10 +240,7 @@ pub fn quality_histogram(path: &Path, histogram: &[usize; 11], title: &str) -> R
         root.fill(&WHITE).map_err(|e| fail(&e))?;
         let top = histogram.iter().copied().max().unwrap_or(0).max(1) as f64 * 1.08;
         let mut chart = ChartBuilder::on(&root)
-            .caption(
-                format!("inverse mean ratio: {title}"),
-                (FONT, 20).into_font(),
-            )
+            .caption(format!("inverse mean ratio: {title}"), text(20))
             .margin(15)
             .x_label_area_size(40)
             .y_label_area_size(70)
@@ -228,15 +311,16 @@ pub fn boundary_movement(
             .max(1e-6)
             * 1.15;
         let mut b = ChartBuilder::on(&right)
-            .caption(format!("{title}: motion per vertex"), (FONT, 17))
+            .caption(format!("{title}: motion per vertex"), text(18))
             .margin(10)
             .x_label_area_size(40)
             .y_label_area_size(60)
             .build_cartesian_2d(0f64..dist.len() as f64, -top..top)?;
         b.configure_mesh()
+            .x_label_formatter(&|x| format!("{x:.0}"))
             .x_desc("boundary vertex index")
             .y_desc("displacement (mm)")
-            .label_style((FONT, 12))
+            .label_style(text(12))
             .draw()?;
         b.draw_series(LineSeries::new(
             [(0.0, 0.0), (dist.len() as f64, 0.0)],
@@ -260,7 +344,7 @@ pub fn boundary_movement(
             .position(SeriesLabelPosition::LowerRight)
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
-            .label_font((FONT, 12))
+            .label_font(text(12))
             .draw()?;
         root.present()?;
         Ok(())
@@ -269,14 +353,14 @@ pub fn boundary_movement(
 
 /// The left panel of [`boundary_movement`]: each vertex at both times joined by its path.
 fn paths_panel(
-    area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    area: &Area<'_>,
     title: &str,
     from: &[Point<2>],
     to: &[Point<2>],
     (lo, hi, pad): (Point<2>, Point<2>, f64),
 ) -> DrawResult {
     let mut a = ChartBuilder::on(area)
-        .caption(format!("{title}: vertex paths"), (FONT, 17))
+        .caption(format!("{title}: vertex paths"), text(18))
         .margin(10)
         .x_label_area_size(40)
         .y_label_area_size(55)
@@ -284,7 +368,7 @@ fn paths_panel(
     a.configure_mesh()
         .x_desc("x (mm)")
         .y_desc("y (mm)")
-        .label_style((FONT, 12))
+        .label_style(text(12))
         .draw()?;
     a.draw_series(
         from.iter()
@@ -305,12 +389,13 @@ fn paths_panel(
     a.configure_series_labels()
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
-        .label_font((FONT, 12))
+        .label_font(text(12))
         .draw()?;
     Ok(())
 }
 
-/// The colour of an inverse mean ratio: white at q = 1 to red at q >= 3.
+/// The colour of an inverse mean ratio: white at q = 1 to red at q >= 3 (an inverted cell,
+/// given as infinity, is red).
 fn imr_colour(q: f64) -> RGBColor {
     let t = ((q - 1.0) / 2.0).clamp(0.0, 1.0);
     let g = (255.0 * (1.0 - t)) as u8;
@@ -318,31 +403,46 @@ fn imr_colour(q: f64) -> RGBColor {
 }
 
 /// The mesh coloured by the inverse mean ratio of each cell (white at q = 1 to red at q >= 3,
-/// with its colour bar), on world axes in mm: the paper's Fig. 3/9/17.
-pub fn mesh_figure(path: &Path, title: &str, mesh: &Mesh<2>, q: &[f64]) -> Result<()> {
-    let (mut lo, mut hi) = (mesh.points[0], mesh.points[0]);
+/// with its colour bar), on world axes in mm with the orientation letters of `frame` (a 2D
+/// scan is an axial slice): the paper's Fig. 3/9/17.
+pub fn mesh_figure(
+    path: &Path,
+    title: &str,
+    mesh: &Mesh<2>,
+    q: &[f64],
+    frame: WorldFrame,
+) -> Result<()> {
+    let Some(&first) = mesh.points.first() else {
+        return Err(Error::BadInput(format!(
+            "{}: an empty mesh",
+            path.display()
+        )));
+    };
+    let (mut lo, mut hi) = (first, first);
     for p in &mesh.points {
         lo = lo.inf(p);
         hi = hi.sup(p);
     }
     let ext = hi - lo;
+    // Room at the sides for the orientation letters.
+    let pad = 0.06 * ext.max();
     let w = 1000u32;
     let h = ((860.0 * ext.y / ext.x.max(1e-12)) as u32).clamp(200, 1400) + 110;
     render(path, (w, h), |root| {
         root.fill(&WHITE)?;
         let (plot, bar) = root.split_horizontally(w - 140);
         let mut chart = ChartBuilder::on(&plot)
-            .caption(title, (FONT, 18))
+            .caption(title, text(18))
             .margin(10)
             .x_label_area_size(40)
             .y_label_area_size(55)
-            .build_cartesian_2d(lo.x..hi.x, lo.y..hi.y)?;
+            .build_cartesian_2d(lo.x - pad..hi.x + pad, lo.y - pad..hi.y + pad)?;
         chart
             .configure_mesh()
             .disable_mesh()
             .x_desc("x (mm)")
             .y_desc("y (mm)")
-            .label_style((FONT, 12))
+            .label_style(text(12))
             .draw()?;
         let tri = |c: usize| -> Vec<(f64, f64)> {
             mesh.cell(c)
@@ -361,6 +461,7 @@ pub fn mesh_figure(path: &Path, title: &str, mesh: &Mesh<2>, q: &[f64]) -> Resul
             p.push(p[0]);
             PathElement::new(p, RGBColor(90, 90, 90).stroke_width(1))
         }))?;
+        orientation_labels(&mut chart, frame, (0, 1))?;
         colour_bar(&bar)?;
         root.present()?;
         Ok(())
@@ -368,13 +469,13 @@ pub fn mesh_figure(path: &Path, title: &str, mesh: &Mesh<2>, q: &[f64]) -> Resul
 }
 
 /// The inverse mean ratio colour bar, 1 to >= 3.
-fn colour_bar(area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> DrawResult {
+fn colour_bar(area: &Area<'_>) -> DrawResult {
     let mut c = ChartBuilder::on(area)
         .margin_top(60)
         .margin_bottom(60)
         .margin_right(20)
         .y_label_area_size(45)
-        .caption("IMR", (FONT, 14))
+        .caption("IMR", text(14))
         .build_cartesian_2d(0f64..1f64, 1f64..3f64)?;
     c.configure_mesh()
         .disable_mesh()
@@ -388,7 +489,7 @@ fn colour_bar(area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> 
             }
         })
         .y_desc("inverse mean ratio")
-        .label_style((FONT, 12))
+        .label_style(text(12))
         .draw()?;
     c.draw_series((0..100).map(|k| {
         let (a, b) = (1.0 + 0.02 * k as f64, 1.0 + 0.02 * (k + 1) as f64);
@@ -398,13 +499,14 @@ fn colour_bar(area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> 
 }
 
 /// A 2D scan in grey with the tracked boundary over it (ventricle walls and the outline), on
-/// world axes in mm.
+/// world axes in mm with the scan's orientation letters (an axial slice).
 pub fn boundary_over_scan(
     path: &Path,
     title: &str,
-    scan: &crate::image::Volume,
+    view: ScanView<'_>,
     boundary: &crate::geometry::Surface<2>,
 ) -> Result<()> {
+    let scan = view.image;
     let (nx, ny) = (scan.dims[0], scan.dims[1]);
     let corners = [
         [0.0, 0.0],
@@ -436,7 +538,7 @@ pub fn boundary_over_scan(
     render(path, (900, height), |root| {
         root.fill(&WHITE)?;
         let mut chart = ChartBuilder::on(&root)
-            .caption(title, (FONT, 18))
+            .caption(title, text(18))
             .margin(10)
             .x_label_area_size(40)
             .y_label_area_size(55)
@@ -446,7 +548,7 @@ pub fn boundary_over_scan(
             .disable_mesh()
             .x_desc("x (mm)")
             .y_desc("y (mm)")
-            .label_style((FONT, 12))
+            .label_style(text(12))
             .draw()?;
         chart.draw_series(
             (0..ny)
@@ -474,12 +576,13 @@ pub fn boundary_over_scan(
             }))?
             .label("tracked boundary")
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], red.stroke_width(2)));
+        orientation_labels(&mut chart, view.frame, (0, 1))?;
         chart
             .configure_series_labels()
             .position(SeriesLabelPosition::UpperRight)
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
-            .label_font((FONT, 12))
+            .label_font(text(12))
             .draw()?;
         root.present()?;
         Ok(())
@@ -489,6 +592,49 @@ pub fn boundary_over_scan(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The rows (top to bottom) holding dark pixels (coverage over a half) of `s` drawn in
+    /// `style` at a fixed origin.
+    fn dark_rows(s: &str, style: &TextStyle<'_>) -> Vec<usize> {
+        const W: u32 = 80;
+        const H: u32 = 48;
+        register_font();
+        let mut buf = vec![255u8; (W * H * 3) as usize];
+        {
+            let root = BitMapBackend::with_buffer(&mut buf, (W, H)).into_drawing_area();
+            let drawn = root.draw_text(s, &style.color(&BLACK), (4, 8));
+            assert!(drawn.is_ok(), "drawing {s:?}: {drawn:?}");
+        }
+        (0..H as usize)
+            .filter(|&y| (0..W as usize).any(|x| buf[3 * (y * W as usize + x)] < 128))
+            .collect()
+    }
+
+    /// Whether a period drawn in `style` ends on the row where the digits end (every glyph is
+    /// placed from the same origin, so a raised point shows alone) and is short.
+    fn point_on_baseline(style: &TextStyle<'_>) -> std::result::Result<(), String> {
+        let [zero, point, five] = ["0", ".", "5"].map(|s| dark_rows(s, style));
+        let bottom = |r: &[usize]| r.last().copied().unwrap_or(0);
+        if point.is_empty() || bottom(&point) != bottom(&zero) || bottom(&point) != bottom(&five) {
+            return Err(format!(
+                "the point ends at row {}, the digits at {} and {}",
+                bottom(&point),
+                bottom(&zero),
+                bottom(&five)
+            ));
+        }
+        if point.len() as f64 >= 0.3 * zero.len() as f64 {
+            return Err(format!("a point {} rows high", point.len()));
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn a_decimal_point_sits_on_the_baseline() {
+        for px in 10..=26 {
+            assert_eq!(point_on_baseline(&text(px)), Ok(()), "size {px}");
+        }
+    }
 
     #[test]
     fn figures_are_written_as_png() {
@@ -501,7 +647,7 @@ mod tests {
         ];
         quality_histograms(&h, &[("t = 1".into(), sets)]).unwrap();
         let img = image::open(&h).unwrap();
-        assert_eq!((img.width(), img.height()), (560, 340));
+        assert_eq!((img.width(), img.height()), (560, 364));
         let from: Vec<Point<2>> = (0..20)
             .map(|i| {
                 let t = i as f64 / 20.0 * std::f64::consts::TAU;
