@@ -6,7 +6,7 @@ use super::names::subject_file;
 use super::volumes::COLUMNS;
 use super::BidsError;
 use crate::io::{self, Table};
-use crate::report::{curves, Curve};
+use crate::report::{curves, Curve, Dash};
 use crate::{Error, Result};
 use plotters::style::{Color, Palette, Palette99};
 use std::collections::BTreeMap;
@@ -81,7 +81,7 @@ fn plot(path: &Path, t: &Table) -> Result<()> {
                 label: pid,
                 points,
                 style: Palette99::pick(i).stroke_width(2),
-                dashed: false,
+                dash: Dash::Solid,
             }
         })
         .collect();

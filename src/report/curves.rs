@@ -1,7 +1,7 @@
-//! Quantities over time: one line with markers per series (a subject, a component), dashed for
-//! references such as the truth, with a legend.
+//! Quantities over time: one line with markers per series (a subject, a component), dashed or
+//! dotted for references such as the truth, with a legend that shows each line's pattern.
 
-use super::{render, FONT};
+use super::{render, text};
 use crate::{Error, Result};
 use plotters::prelude::*;
 use std::path::Path;
@@ -15,8 +15,49 @@ pub struct Curve {
     pub points: Vec<(f64, f64)>,
     /// Colour and width.
     pub style: ShapeStyle,
-    /// Drawn dashed (a reference).
-    pub dashed: bool,
+    /// Its line pattern.
+    pub dash: Dash,
+}
+
+/// The pattern of a [`Curve`]'s line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Dash {
+    /// A solid line (a measured series).
+    Solid,
+    /// Long dashes (a reference such as the truth).
+    Dashed,
+    /// Short dashes (a second reference, drawn over the first where they coincide).
+    Dotted,
+}
+
+impl Dash {
+    /// Dash and gap lengths in pixels, `None` for a solid line.
+    fn lengths(self) -> Option<(u32, u32)> {
+        match self {
+            Dash::Solid => None,
+            Dash::Dashed => Some((9, 5)),
+            Dash::Dotted => Some((3, 4)),
+        }
+    }
+}
+
+/// The dashes of a legend sample 24 pixels long with pattern `dash`, as `(start, end)` pixel
+/// offsets: at most four, repeated to four (a repeated dash draws the same pixels).
+fn legend_dashes(dash: Dash) -> [(i32, i32); 4] {
+    let (on, off) = dash
+        .lengths()
+        .map_or((24, 0), |(a, b)| (a as i32, b as i32));
+    let mut out = [(0, on.min(24)); 4];
+    let mut at = 0;
+    for d in out.iter_mut() {
+        if at < 24 {
+            *d = (at, (at + on).min(24));
+        } else {
+            *d = (0, on.min(24));
+        }
+        at += on + off;
+    }
+    out
 }
 
 /// Draws every curve on one axis with a title, axis labels (with units) and a legend.
@@ -42,7 +83,7 @@ pub fn curves(
     render(path, (900, 560), |root| {
         root.fill(&WHITE)?;
         let mut c = ChartBuilder::on(&root)
-            .caption(title, (FONT, 20))
+            .caption(title, text(20))
             .margin(14)
             .x_label_area_size(44)
             .y_label_area_size(64)
@@ -50,24 +91,23 @@ pub fn curves(
         c.configure_mesh()
             .x_desc(x_label)
             .y_desc(y_label)
-            .label_style((FONT, 13))
-            .axis_desc_style((FONT, 15))
+            .label_style(text(14))
+            .axis_desc_style(text(16))
             .draw()?;
         for s in series {
             let style = s.style;
             let pts = s.points.clone();
-            let legend = if s.dashed {
-                c.draw_series(DashedLineSeries::new(pts.clone(), 8, 5, style))?
-            } else {
-                c.draw_series(LineSeries::new(pts.clone(), style))?
+            let legend = match s.dash.lengths() {
+                Some((on, off)) => {
+                    c.draw_series(DashedLineSeries::new(pts.clone(), on, off, style))?
+                }
+                None => c.draw_series(LineSeries::new(pts.clone(), style))?,
             };
-            let dashes = if s.dashed {
-                vec![0, 8, 13, 22]
-            } else {
-                vec![0, 22]
-            };
+            let dash = s.dash;
             legend.label(s.label.clone()).legend(move |(x, y)| {
-                PathElement::new(dashes.iter().map(|d| (x + d, y)).collect::<Vec<_>>(), style)
+                let d = legend_dashes(dash);
+                let piece = |k: usize| PathElement::new(vec![(d[k].0, 0), (d[k].1, 0)], style);
+                EmptyElement::at((x, y)) + piece(0) + piece(1) + piece(2) + piece(3)
             });
             c.draw_series(
                 pts.into_iter()
@@ -77,7 +117,7 @@ pub fn curves(
         c.configure_series_labels()
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
-            .label_font((FONT, 13))
+            .label_font(text(14))
             .position(SeriesLabelPosition::UpperRight)
             .draw()?;
         root.present()?;

@@ -16,7 +16,7 @@
 mod curves;
 mod cuts;
 mod slices;
-pub use curves::{curves, Curve};
+pub use curves::{curves, Curve, Dash};
 pub use cuts::{cut_mesh, cut_surface, CutPolygon, Plane};
 pub use slices::{boundary_cuts_figure, cut_centre, mesh_cuts_figure};
 

@@ -1,7 +1,7 @@
 //! The ventricles' size over time: one line per ventricle and their total from the tracked
 //! mesh, the segmentation's total dotted and the truth's dashed.
 
-use super::Curve;
+use super::{Curve, Dash};
 use crate::io::record::VolumeRow;
 use crate::{Error, Result};
 use plotters::prelude::*;
@@ -17,8 +17,8 @@ const PALETTE: [RGBColor; 6] = [
     RGBColor(227, 119, 194),
 ];
 
-/// One plotted line: label, points, style, dashed.
-type Line = (String, Vec<(f64, f64)>, ShapeStyle, bool);
+/// One plotted line: label, points, style, pattern.
+type Line = (String, Vec<(f64, f64)>, ShapeStyle, Dash);
 
 /// The lines of [`volume_plot`]: each ventricle, the total, the segmentation's and the truth's
 /// totals, scaled by `scale`.
@@ -31,29 +31,35 @@ fn volume_lines(rows: &[VolumeRow], scale: f64) -> Vec<Line> {
             .filter_map(|r| r.ventricles.get(k).map(|v| (r.time, v * scale)))
             .collect();
         let style = PALETTE[k % PALETTE.len()].stroke_width(2);
-        lines.push((format!("ventricle {}", k + 1), pts, style, false));
+        lines.push((format!("ventricle {}", k + 1), pts, style, Dash::Solid));
     }
     let total = rows.iter().map(|r| (r.time, r.total * scale)).collect();
     lines.push((
         "total, tracked mesh".into(),
         total,
         BLACK.stroke_width(3),
-        false,
-    ));
-    let seg = rows.iter().map(|r| (r.time, r.segmented * scale)).collect();
-    lines.push((
-        "total, segmentation".into(),
-        seg,
-        RGBColor(120, 120, 120).stroke_width(2),
-        true,
+        Dash::Solid,
     ));
     let truth: Vec<(f64, f64)> = rows
         .iter()
         .filter_map(|r| r.truth.map(|t| (r.time, t * scale)))
         .collect();
     if !truth.is_empty() {
-        lines.push(("total, truth".into(), truth, RED.stroke_width(2), true));
+        lines.push((
+            "total, truth".into(),
+            truth,
+            RED.stroke_width(2),
+            Dash::Dashed,
+        ));
     }
+    // Dotted over the truth's dashes, so both show where they coincide.
+    let seg = rows.iter().map(|r| (r.time, r.segmented * scale)).collect();
+    lines.push((
+        "total, segmentation".into(),
+        seg,
+        RGBColor(90, 90, 90).stroke_width(2),
+        Dash::Dotted,
+    ));
     lines
 }
 
@@ -71,11 +77,11 @@ pub fn volume_plot(path: &Path, title: &str, dim: usize, rows: &[VolumeRow]) -> 
     };
     let curves: Vec<Curve> = volume_lines(rows, scale)
         .into_iter()
-        .map(|(label, points, style, dashed)| Curve {
+        .map(|(label, points, style, dash)| Curve {
             label,
             points: points.into_iter().filter(|p| p.1.is_finite()).collect(),
             style,
-            dashed,
+            dash,
         })
         .collect();
     let y = format!("ventricle {what} ({unit})");
