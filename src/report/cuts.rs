@@ -125,46 +125,15 @@ mod tests {
     use super::*;
 
     /// The box `[0, 2] x [0, 3] x [0, 5]` as a grid of `n^3` vertices, six tetrahedra per
-    /// sub-box, its interior vertices moved by a fixed pattern (so cells are irregular).
+    /// sub-box, its interior vertices jittered (so cells are irregular).
     fn box_mesh(n: usize) -> Mesh<3> {
-        let size = [2.0, 3.0, 5.0];
-        let id = |i: usize, j: usize, k: usize| (k * n * n + j * n + i) as u32;
-        let mut p = Vec::new();
-        for k in 0..n {
-            for j in 0..n {
-                for i in 0..n {
-                    let inner = [i, j, k].iter().all(|&t| t > 0 && t < n - 1);
-                    let wobble = if inner {
-                        0.2 * (((i * 7 + j * 3 + k * 5) % 5) as f64 / 4.0 - 0.5)
-                    } else {
-                        0.0
-                    };
-                    let g = [i, j, k].map(|t| t as f64 / (n - 1) as f64);
-                    p.push(Point::<3>::from_fn(|a, _| {
-                        size[a] * (g[a] + wobble / (n - 1) as f64)
-                    }));
-                }
-            }
+        let mut mesh = crate::warp::assembly::tests::jittered_cube(n, 0.25, 17);
+        for p in &mut mesh.points {
+            p.x *= 2.0;
+            p.y *= 3.0;
+            p.z *= 5.0;
         }
-        let mut cells = Vec::new();
-        for k in 0..n - 1 {
-            for j in 0..n - 1 {
-                for i in 0..n - 1 {
-                    let v = |b: usize| id(i + (b & 1), j + ((b >> 1) & 1), k + ((b >> 2) & 1));
-                    for t in [
-                        [0, 1, 3, 7],
-                        [0, 3, 2, 7],
-                        [0, 2, 6, 7],
-                        [0, 6, 4, 7],
-                        [0, 4, 5, 7],
-                        [0, 5, 1, 7],
-                    ] {
-                        cells.extend(t.iter().map(|&b| v(b)));
-                    }
-                }
-            }
-        }
-        Mesh::new(p, cells, None, true).unwrap()
+        mesh
     }
 
     /// The shoelace area of a polygon in the plane's coordinates.
