@@ -359,12 +359,14 @@ fn paths_panel(
     to: &[Point<2>],
     (lo, hi, pad): (Point<2>, Point<2>, f64),
 ) -> DrawResult {
+    // A square window on a nearly square plot: about the same mm per pixel on both axes.
+    let (c, h) = ((lo + hi) / 2.0, 0.5 * (hi - lo).max() + pad);
     let mut a = ChartBuilder::on(area)
         .caption(format!("{title}: vertex paths"), text(18))
         .margin(10)
         .x_label_area_size(40)
         .y_label_area_size(55)
-        .build_cartesian_2d(lo.x - pad..hi.x + pad, lo.y - pad..hi.y + pad)?;
+        .build_cartesian_2d(c.x - h..c.x + h, c.y - h..c.y + h)?;
     a.configure_mesh()
         .x_desc("x (mm)")
         .y_desc("y (mm)")
@@ -634,6 +636,15 @@ mod tests {
         for px in 10..=26 {
             assert_eq!(point_on_baseline(&text(px)), Ok(()), "size {px}");
         }
+    }
+
+    #[test]
+    fn orientation_letters_follow_the_world_frame() {
+        // RAS+: +x right, +y anterior, +z superior; LPS flips x and y only.
+        let ras: Vec<_> = (0..3).map(|a| axis_letters(WorldFrame::Ras, a)).collect();
+        let lps: Vec<_> = (0..3).map(|a| axis_letters(WorldFrame::Lps, a)).collect();
+        assert_eq!(ras, [("L", "R"), ("P", "A"), ("I", "S")]);
+        assert_eq!(lps, [("R", "L"), ("A", "P"), ("I", "S")]);
     }
 
     #[test]
