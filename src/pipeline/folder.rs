@@ -315,9 +315,9 @@ where
         let mut series = Vec::new();
         for (t, (scan, d)) in scans.iter().zip(segmented).enumerate() {
             let name = format!("scans/scan_{t:03}.vti");
+            let frame = io::world_frame_of(Path::new(&scan.name));
             if !resuming {
                 write_scan(&self.out.join(&name), d)?;
-                let frame = io::world_frame_of(Path::new(&scan.name));
                 write_scan_nifti(&self.out.join("scans"), t, d, frame)?;
             }
             series.push((scan.time, name));
