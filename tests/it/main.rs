@@ -8,6 +8,7 @@ mod boundary_cli;
 mod carry;
 mod cli_fixes;
 mod dicom_cli;
+mod dicom_lengths;
 mod fuzz_readers;
 mod hostile;
 mod image_cli;
