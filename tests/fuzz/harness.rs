@@ -95,7 +95,7 @@ impl Target {
     }
 
     /// Reads `path` with this target's reader; the result itself does not matter.
-    fn read(self, path: &Path) -> bool {
+    pub fn read(self, path: &Path) -> bool {
         let v = VolumeReadOptions::default();
         let m = ReadOptions::default();
         match self {
@@ -114,8 +114,55 @@ impl Target {
     }
 }
 
+/// A file of the crate's `data/` (found from the root crate and from the `fuzz/` crate).
 fn data(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("data").join(rel)
+    let here = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = if here.join("data").is_dir() {
+        here
+    } else {
+        here.parent().unwrap_or(here)
+    };
+    root.join("data").join(rel)
+}
+
+/// Whether `b` starts with the gzip magic.
+fn is_gzip(b: &[u8]) -> bool {
+    b.starts_with(&[0x1F, 0x8B])
+}
+
+/// The entry point of the cargo-fuzz targets: reads `bytes` with the reader of `t`, in a work
+/// folder made once per process. A panic or an allocation past libFuzzer's limit is a finding.
+pub fn fuzz_one(t: Target, bytes: &[u8]) {
+    static WORK: std::sync::OnceLock<tempfile::TempDir> = std::sync::OnceLock::new();
+    let work = WORK.get_or_init(|| tempfile::tempdir().expect("a work folder"));
+    read_bytes(t, bytes, work.path());
+}
+
+/// The seed files of a cargo-fuzz target: [`seeds`], and for a gzipped target the shipped
+/// gzip file too (a target's input is its file's content, gzipped by [`read_bytes`] unless
+/// it is gzip already).
+pub fn fuzz_seeds(t: Target, dir: &Path) -> Vec<Vec<u8>> {
+    let mut s = seeds(t, dir);
+    if t.gzipped() {
+        s.push(
+            std::fs::read(data("mni_ventricles_crop_ventricles.nii.gz")).expect("a shipped seed"),
+        );
+    }
+    s
+}
+
+/// Reads `bytes` with the reader of `t` (written to the target's file name in `dir`, and
+/// gzipped first for a gzipped target unless they are gzip already): the entry point of the
+/// cargo-fuzz targets in `fuzz/`.
+pub fn read_bytes(t: Target, bytes: &[u8], dir: &Path) -> bool {
+    let path = dir.join(t.file_name());
+    let written = if t.gzipped() && !is_gzip(bytes) {
+        std::fs::write(&path, gzip(bytes))
+    } else {
+        std::fs::write(&path, bytes)
+    };
+    written.expect("the case is written");
+    t.read(&path)
 }
 
 fn gunzip(b: &[u8]) -> Vec<u8> {
@@ -402,11 +449,40 @@ pub enum Length {
     Time(Duration),
 }
 
+/// The generator of a run of target `t` from `seed`.
+fn generator(t: Target, seed: u64) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(seed ^ (t as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15))
+}
+
+/// The next case: 1 to 4 mutations stacked on one of the seeds (gzipped half the time for a
+/// gzipped target).
+fn next_case(t: Target, corpus: &[Vec<u8>], rng: &mut ChaCha8Rng) -> Vec<u8> {
+    let mut b = corpus[rng.gen_range(0..corpus.len())].clone();
+    for _ in 0..rng.gen_range(1..=4) {
+        mutate_once(&mut b, rng, t.is_text());
+    }
+    if t.gzipped() && rng.gen_bool(0.5) {
+        b = gzip(&b);
+    }
+    b
+}
+
+/// The bytes of case `n` (counted from 0) of the run of `t` from `seed`, without reading any:
+/// a case a long run reports (slow, or a panic) is reproduced from its number.
+pub fn case(t: Target, seed: u64, n: u64, work: &Path) -> Vec<u8> {
+    let corpus = seeds(t, work);
+    let mut rng = generator(t, seed);
+    for _ in 0..n {
+        next_case(t, &corpus, &mut rng);
+    }
+    next_case(t, &corpus, &mut rng)
+}
+
 /// Runs target `t` from `seed`: each case stacks 1 to 4 mutations on one of the seeds. Files
 /// that made the reader panic are kept in `keep`.
 pub fn run(t: Target, seed: u64, length: Length, work: &Path, keep: &Path) -> Report {
     let corpus = seeds(t, work);
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (t as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let mut rng = generator(t, seed);
     let path = work.join(t.file_name());
     let start = Instant::now();
     let mut r = Report::default();
@@ -418,13 +494,7 @@ pub fn run(t: Target, seed: u64, length: Length, work: &Path, keep: &Path) -> Re
         if done {
             return r;
         }
-        let mut b = corpus[rng.gen_range(0..corpus.len())].clone();
-        for _ in 0..rng.gen_range(1..=4) {
-            mutate_once(&mut b, &mut rng, t.is_text());
-        }
-        if t.gzipped() && rng.gen_bool(0.5) {
-            b = gzip(&b);
-        }
+        let b = next_case(t, &corpus, &mut rng);
         std::fs::write(&path, &b).expect("the case is written");
         let t0 = Instant::now();
         let outcome = std::panic::catch_unwind(|| t.read(&path));
