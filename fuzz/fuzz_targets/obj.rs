@@ -1,0 +1,7 @@
+//! cargo-fuzz target: the Wavefront OBJ reader, through the stable harness's entry point.
+#![no_main]
+
+#[path = "../../tests/fuzz/harness.rs"]
+mod harness;
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| harness::fuzz_one(harness::Target::Obj, data));
