@@ -27,7 +27,7 @@ run_one() {
     nice -n 10 "$bin/$t" "corpus/$t" -artifact_prefix="artifacts/$t/" \
         -max_total_time="$secs" -rss_limit_mb=2048 -malloc_limit_mb=2048 -timeout=10 \
         -report_slow_units=1 -print_final_stats=1 >"logs/$t.log" 2>&1 || true
-    echo "$t: $(grep -E '^#[0-9]+ +DONE' "logs/$t.log" | tail -1)"
+    echo "$t: $(grep -E '^#[0-9]+[[:space:]]+DONE' "logs/$t.log" | tail -1)"
 }
 export -f run_one
 export secs bin
