@@ -293,11 +293,18 @@ impl<'a> Cursor<'a> {
     /// The words of the next non-blank line (None at the end of the file); the line is
     /// consumed with its newline, so binary data may follow.
     fn line(&mut self) -> Result<Option<Vec<&'a str>>, String> {
-        self.skip_space();
-        if self.pos >= self.b.len() {
-            return Ok(None);
+        loop {
+            self.skip_space();
+            if self.pos >= self.b.len() {
+                return Ok(None);
+            }
+            // A line of other whitespace (a vertical tab: `trim` takes it, the ASCII skip
+            // does not) is blank too.
+            let words: Vec<&str> = self.raw_line()?.split_ascii_whitespace().collect();
+            if !words.is_empty() {
+                return Ok(Some(words));
+            }
         }
-        Ok(Some(self.raw_line()?.split_ascii_whitespace().collect()))
     }
 
     /// Whether the next keyword is `kw` (not consumed). In a binary file values follow their

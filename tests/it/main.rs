@@ -9,6 +9,7 @@ mod carry;
 mod cli_fixes;
 mod dicom_cli;
 mod dicom_lengths;
+mod fuzz_findings;
 mod fuzz_readers;
 mod hostile;
 mod image_cli;
