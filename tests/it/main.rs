@@ -10,6 +10,8 @@ mod cli_fixes;
 mod cli_json;
 mod cli_limits;
 mod dicom_cli;
+mod dicom_lengths;
+mod fuzz_findings;
 mod fuzz_readers;
 mod hostile;
 mod image_cli;
