@@ -219,7 +219,8 @@ impl OutputFolder {
                 image,
                 frame: *frame,
             };
-            <Dim<D> as Figures<D>>::overlay(&path, &title, scan, b)?;
+            let first = self.first_boundary::<D>();
+            <Dim<D> as Figures<D>>::overlay(&path, &title, scan, b, first)?;
         }
         self.volumes.push(VolumeRow {
             index: t,
@@ -233,6 +234,11 @@ impl OutputFolder {
             frontal_occipital_horn_ratio: fohr,
         });
         self.plot_volumes(D)
+    }
+
+    /// The first time's boundary, once the initial mesh is written.
+    fn first_boundary<const D: usize>(&self) -> Option<&Surface<D>> {
+        self.first.as_ref().and_then(|b| b.downcast_ref())
     }
 
     /// The volume figure of the rows so far.
@@ -353,7 +359,8 @@ where
         self.add_volumes(0, s.time, s.boundary)?;
         let title = format!("initial mesh (t = {})", s.time);
         let path = self.out.join("figures/mesh_000.png");
-        <Dim<D> as Figures<D>>::mesh(&path, &title, s.mesh, self.scan_view(0))
+        let first = self.first_boundary::<D>();
+        <Dim<D> as Figures<D>>::mesh(&path, &title, s.mesh, self.scan_view(0), first)
     }
 
     fn step(&mut self, s: &Step<'_, D>) -> Result<()> {
@@ -392,9 +399,7 @@ where
         let signed = signed_normal_displacement(r.previous, r.boundary)
             .unwrap_or_else(|| vec![0.0; r.boundary.points.len()]);
         let first = self
-            .first
-            .as_ref()
-            .and_then(|b| b.downcast_ref::<Surface<D>>())
+            .first_boundary::<D>()
             .and_then(|f| signed_normal_displacement(f, r.boundary))
             .unwrap_or_else(|| vec![0.0; r.boundary.points.len()]);
         let fields = boundary_fields(r.movement, &signed, &first);
@@ -414,6 +419,7 @@ where
             &format!("mesh at t = {}, improved", r.time),
             r.mesh,
             self.scan_view(t),
+            self.first_boundary::<D>(),
         )
     }
 
@@ -591,8 +597,16 @@ fn histograms(path: &Path, rec: &Record) -> Result<()> {
 /// The figures and measures that differ by dimension.
 pub trait Figures<const D: usize> {
     /// A picture of the mesh coloured by quality, over the scan when given (2D: the mesh; 3D:
-    /// three orthogonal cuts through a ventricle over the scan's slices).
-    fn mesh(path: &Path, title: &str, mesh: &Mesh<D>, scan: Option<ScanView<'_>>) -> Result<()>;
+    /// three orthogonal cuts through a ventricle over the scan's slices). The 3D planes are
+    /// placed by the first time's boundary `first` when given, so that they stay put and the
+    /// times compare.
+    fn mesh(
+        path: &Path,
+        title: &str,
+        mesh: &Mesh<D>,
+        scan: Option<ScanView<'_>>,
+        first: Option<&Surface<D>>,
+    ) -> Result<()>;
     /// The boundary movement from one time to the next (in 3D projected on the x-y plane),
     /// with the signed normal displacement of each vertex.
     fn movement(
@@ -603,7 +617,13 @@ pub trait Figures<const D: usize> {
         signed: &[f64],
     ) -> Result<()>;
     /// The tracked boundary over the scan (in 3D cut by the same three planes as the mesh).
-    fn overlay(path: &Path, title: &str, scan: ScanView<'_>, boundary: &Surface<D>) -> Result<()>;
+    fn overlay(
+        path: &Path,
+        title: &str,
+        scan: ScanView<'_>,
+        boundary: &Surface<D>,
+        first: Option<&Surface<D>>,
+    ) -> Result<()>;
     /// Evans' index and the frontal-occipital horn ratio of an axial slice (2D only).
     fn horn_ratios(_boundary: &Surface<D>) -> (Option<f64>, Option<f64>) {
         (None, None)
@@ -623,7 +643,13 @@ where
 }
 
 impl Figures<2> for Dim<2> {
-    fn mesh(path: &Path, title: &str, mesh: &Mesh<2>, scan: Option<ScanView<'_>>) -> Result<()> {
+    fn mesh(
+        path: &Path,
+        title: &str,
+        mesh: &Mesh<2>,
+        scan: Option<ScanView<'_>>,
+        _: Option<&Surface<2>>,
+    ) -> Result<()> {
         let frame = scan.map(|s| s.frame).unwrap_or_default();
         crate::report::mesh_figure(path, title, mesh, &figure_qualities(mesh), frame)
     }
@@ -638,7 +664,13 @@ impl Figures<2> for Dim<2> {
         crate::report::boundary_movement(path, title, &from.points, &to.points, signed)
     }
 
-    fn overlay(path: &Path, title: &str, scan: ScanView<'_>, boundary: &Surface<2>) -> Result<()> {
+    fn overlay(
+        path: &Path,
+        title: &str,
+        scan: ScanView<'_>,
+        boundary: &Surface<2>,
+        _: Option<&Surface<2>>,
+    ) -> Result<()> {
         crate::report::boundary_over_scan(path, title, scan, boundary)
     }
 
@@ -651,12 +683,25 @@ impl Figures<2> for Dim<2> {
 }
 
 impl Figures<3> for Dim<3> {
-    fn mesh(path: &Path, title: &str, mesh: &Mesh<3>, scan: Option<ScanView<'_>>) -> Result<()> {
-        crate::report::mesh_cuts_figure(path, title, mesh, &figure_qualities(mesh), scan)
+    fn mesh(
+        path: &Path,
+        title: &str,
+        mesh: &Mesh<3>,
+        scan: Option<ScanView<'_>>,
+        first: Option<&Surface<3>>,
+    ) -> Result<()> {
+        let q = figure_qualities(mesh);
+        crate::report::mesh_cuts_figure(path, title, mesh, &q, scan, first)
     }
 
-    fn overlay(path: &Path, title: &str, scan: ScanView<'_>, boundary: &Surface<3>) -> Result<()> {
-        crate::report::boundary_cuts_figure(path, title, scan, boundary)
+    fn overlay(
+        path: &Path,
+        title: &str,
+        scan: ScanView<'_>,
+        boundary: &Surface<3>,
+        first: Option<&Surface<3>>,
+    ) -> Result<()> {
+        crate::report::boundary_cuts_figure(path, title, scan, boundary, first)
     }
 
     fn movement(

@@ -279,12 +279,15 @@ fn three_panels(
 /// The tetrahedral mesh cut by three orthogonal planes through a ventricle, each cut
 /// tetrahedron's polygon filled by its inverse mean ratio `q` (white at 1 to red at >= 3, as in
 /// 2D), over the scan's slices when given, with axes in mm and the scan's orientation letters.
+/// The planes go through the largest ventricle wall of `anchor` when given (the first time's
+/// boundary, so that every time is cut at the same planes), else of the mesh's boundary.
 pub fn mesh_cuts_figure(
     path: &Path,
     title: &str,
     mesh: &Mesh<3>,
     q: &[f64],
     scan: Option<ScanView<'_>>,
+    anchor: Option<&Surface<3>>,
 ) -> Result<()> {
     if q.len() != mesh.n_cells() {
         return Err(Error::BadInput(format!(
@@ -294,7 +297,11 @@ pub fn mesh_cuts_figure(
             mesh.n_cells()
         )));
     }
-    let centre = cut_centre(&mesh.points, &mesh.boundary_id, scan.map(|s| s.image));
+    let image = scan.map(|s| s.image);
+    let centre = match anchor {
+        Some(a) => cut_centre(&a.points, &surface_components(a), image),
+        None => cut_centre(&mesh.points, &mesh.boundary_id, image),
+    };
     let window = Window::around(&mesh.points)?;
     let content = |chart: &mut Chart<'_, '_>, plane: Plane| -> DrawResult {
         let cuts = cut_mesh(mesh, plane);
@@ -325,14 +332,16 @@ pub fn mesh_cuts_figure(
 
 /// The tracked boundary surface cut by three orthogonal planes through a ventricle (one
 /// segment per cut triangle), over the scan's slices, with axes in mm and orientation letters.
+/// The planes are placed by `anchor` when given, as in [`mesh_cuts_figure`].
 pub fn boundary_cuts_figure(
     path: &Path,
     title: &str,
     scan: ScanView<'_>,
     boundary: &Surface<3>,
+    anchor: Option<&Surface<3>>,
 ) -> Result<()> {
-    let components = surface_components(boundary);
-    let centre = cut_centre(&boundary.points, &components, Some(scan.image));
+    let a = anchor.unwrap_or(boundary);
+    let centre = cut_centre(&a.points, &surface_components(a), Some(scan.image));
     let window = Window::around(&boundary.points)?;
     let content = |chart: &mut Chart<'_, '_>, plane: Plane| -> DrawResult {
         let red = RGBColor(230, 30, 30);
