@@ -1,7 +1,8 @@
 //! `ventrack run --resume`: a run stopped part way (the hidden, test-only `--stop-after`
 //! stops it as SIGINT does, at a given step or time) and resumed writes the same files as an
 //! uninterrupted run, byte for byte except the command line in the provenance; a folder of
-//! another scenario, or one with no complete time, is refused with exit 2.
+//! another scenario, one whose scans changed, or one with no complete time, is refused with
+//! exit 2.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -207,4 +208,35 @@ fn resume_refuses_another_scenario_and_a_folder_without_a_complete_time() {
     assert!(code == 2 && err.contains("completed no time"), "{err}");
     let (code, err) = run(&scenario, &out, &["--resume", "--force"]);
     assert_eq!(code, 2, "--resume and --force exclude each other: {err}");
+}
+
+#[test]
+fn resume_refuses_a_scan_that_changed_and_leaves_the_folder_as_it_was() {
+    let dir = tempfile::tempdir().unwrap();
+    // The shipped 2D series copied beside the scenario, so that one scan can change.
+    let scans = dir.path().join("phantom2d");
+    std::fs::create_dir(&scans).unwrap();
+    for e in std::fs::read_dir(data().join("phantom2d")).unwrap() {
+        let e = e.unwrap();
+        std::fs::copy(e.path(), scans.join(e.file_name())).unwrap();
+    }
+    let text = std::fs::read_to_string(data().join("scenarios/phantom2d_sim3.toml"))
+        .unwrap()
+        .replace("../phantom2d/", &format!("{}/", scans.display()));
+    let scenario = dir.path().join("sim3.toml");
+    std::fs::write(&scenario, text).unwrap();
+    let out = dir.path().join("out");
+    let (code, err) = run(&scenario, &out, &["--stop-after", "time:1"]);
+    assert_eq!(code, 130, "{err}");
+    let before = files(&out);
+
+    // The second scan replaced by the third: a valid image, other bytes.
+    std::fs::copy(scans.join("image_t2.png"), scans.join("image_t1.png")).unwrap();
+    let (code, err) = run(&scenario, &out, &["--resume"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("image_t1.png") && err.contains("changed"),
+        "names the scan that changed: {err}"
+    );
+    assert!(files(&out) == before, "a refused resume changes nothing");
 }
