@@ -23,6 +23,7 @@ pub use register::{
 pub use segment::{
     brain_mask, close, components, dilate, erode, fill_holes, largest_component, mask_measure,
     otsu, segment_ventricles, segment_ventricles_split, select_largest_inner, select_seeded,
-    split_by_seeds, threshold, Components, Connectivity, SegmentParams, Segmentation, Side, Split,
+    split_by_seeds, threshold, Components, Connectivity, Joined, SeedParts, SegmentParams,
+    Segmentation, Side, Split, NECK_RATIO,
 };
 pub use volume::Volume;

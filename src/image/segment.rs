@@ -403,10 +403,38 @@ pub struct Split {
     /// The width of the neck where the parts met (twice the distance to the background at the
     /// pass point of the watershed), world units.
     pub neck: f64,
+    /// The width at the centre of the shallower of the two parts the neck joined (twice its
+    /// largest distance to the background), world units.
+    pub centres: f64,
     /// A voxel of the neck.
     pub at: [usize; 3],
     /// Voxels taken out of the mask to separate the parts.
     pub removed: usize,
+}
+
+/// Two seeds that lie in one ventricle part: their watershed basins meet without a neck
+/// ([`NECK_RATIO`]), so the part is one component.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Joined {
+    /// The two seeds whose basins met.
+    pub seeds: [[usize; 3]; 2],
+    /// The width where the basins met (twice the pass level), world units.
+    pub narrowest: f64,
+    /// The width at the shallower basin's centre (twice its largest distance to the
+    /// background), world units.
+    pub centres: f64,
+}
+
+/// What [`split_by_seeds`] made: the mask of the seeded components, the regions it split
+/// between seeds and the seeds it found in one part.
+#[derive(Debug, Clone)]
+pub struct SeedParts {
+    /// The mask, the parts separated by at least one voxel.
+    pub mask: Volume,
+    /// The regions split between their seeds.
+    pub splits: Vec<Split>,
+    /// The pairs of seeds tracked as one component.
+    pub joined: Vec<Joined>,
 }
 
 /// A component that the denoising filter made of several parts of the unfiltered threshold
@@ -429,6 +457,8 @@ pub struct Segmentation {
     pub threshold: f64,
     /// The regions split between their seeds.
     pub splits: Vec<Split>,
+    /// The pairs of seeds found in one ventricle part (no neck between them).
+    pub joined: Vec<Joined>,
     /// The components the filter merged from separate parts.
     pub merged: Vec<Merged>,
 }
@@ -473,19 +503,35 @@ impl Ord for Queued {
     }
 }
 
+/// Two seeds' watershed basins are kept apart only where their pass (the highest place where
+/// they meet, as a distance to the background) is below this fraction of the shallower
+/// basin's depth (its largest distance to the background).
+///
+/// Why a ratio and not a dynamic (depth minus pass) in voxels: two seeds in one convex part
+/// meet at a pass close to the part's own depth wherever they sit, while two horns joined by a
+/// neck meet at the neck's half width; a ratio tells these apart at every size of part (a
+/// 1-voxel dynamic is within what partial voxels and noise move the distance of a 20-voxel
+/// horn, and more than the whole depth of a collapsing one). At one half the neck is narrower
+/// than half the part it joins, the septum a filter bridged (distance 0 on the unfiltered
+/// mask's background) is always a neck, and a part whose two seeds the tracking placed a few
+/// voxels apart is never cut through its middle.
+pub const NECK_RATIO: f64 = 0.5;
+
 /// The components of `mask` holding the seeds; a component with several seeds is split
 /// between them by a seeded watershed on the distance to the background (the parts meet at
-/// the thinnest neck), and the voxels of the higher-numbered part that touch a lower-numbered
-/// one are taken out, so that no two parts touch even by a corner. The background of the
-/// distance is outside `mask`, and also outside `relief` when given (the unfiltered mask, in
-/// which a septum that the filter bridged is still there). A seed outside the grid, or outside
-/// the mask, or whose component reaches the image border, is bad input.
+/// the thinnest neck) where the basins meet at a neck ([`NECK_RATIO`]); basins that meet
+/// without one are one part (the cut is only between different parts). The voxels of the
+/// higher-numbered part that touch a lower-numbered one are taken out, so that no two parts
+/// touch even by a corner. The background of the distance is outside `mask`, and also
+/// outside `relief` when given (the unfiltered mask, in which a septum that the filter
+/// bridged is still there). A seed outside the grid, or outside the mask, or whose component
+/// reaches the image border, is bad input.
 pub fn split_by_seeds(
     mask: &Volume,
     conn: Connectivity,
     seeds: &[[usize; 3]],
     relief: Option<&Volume>,
-) -> Result<(Volume, Vec<Split>)> {
+) -> Result<SeedParts> {
     let comps = components(mask, conn);
     let mut label = vec![0u32; mask.len()];
     let mut heap = std::collections::BinaryHeap::new();
@@ -501,24 +547,10 @@ pub fn split_by_seeds(
     let dist = super::distance_transform_edt(&background, mask.dims, mask.spacing);
     let mut by_comp: Vec<Vec<usize>> = vec![Vec::new(); comps.sizes.len() + 1];
     for (n, s) in seeds.iter().enumerate() {
-        if s[0] >= mask.dims[0] || s[1] >= mask.dims[1] || s[2] >= mask.dims[2] {
-            let e = ImageError::SeedOutside {
-                seed: *s,
-                dims: mask.dims,
-            };
-            return Err(e.into());
-        }
-        let p = mask.index(s[0], s[1], s[2]);
-        let l = comps.labels[p];
-        if l == 0 {
-            return Err(ImageError::SeedNotInside { seed: *s }.into());
-        }
-        if comps.touches_border[l as usize - 1] {
-            return Err(ImageError::SeedTouchesBorder { seed: *s }.into());
-        }
+        let p = seed_voxel(mask, &comps, *s)?;
         if label[p] == 0 {
             label[p] = n as u32 + 1;
-            by_comp[l as usize].push(n);
+            by_comp[comps.labels[p] as usize].push(n);
             heap.push(Queued(dist[p], heap.len(), p));
         }
     }
@@ -530,44 +562,163 @@ pub fn split_by_seeds(
         &mut label,
         heap,
     );
-    let is_seed: Vec<bool> = {
-        let mut v = vec![false; mask.len()];
-        seeds
-            .iter()
-            .for_each(|s| v[mask.index(s[0], s[1], s[2])] = true);
-        v
-    };
-    let full = Connectivity::Full.offsets(mask.is_2d());
-    let cut: Vec<usize> = (0..mask.len())
-        .filter(|&p| label[p] != 0 && !is_seed[p])
-        .filter(|&p| neighbours(mask.dims, p, &full).any(|q| label[q] != 0 && label[q] < label[p]))
-        .collect();
-    let mut removed = vec![0usize; comps.sizes.len() + 1];
-    for &p in &cut {
-        removed[comps.labels[p] as usize] += 1;
-        label[p] = 0;
+    let mut depth = vec![0.0f64; seeds.len() + 1];
+    for (&l, &d) in label.iter().zip(&dist) {
+        depth[l as usize] = depth[l as usize].max(d);
     }
-    let out = mask.with_data(label.iter().map(|&l| f32::from(u8::from(l != 0))).collect());
+    let groups = Groups::of(&pass, &depth);
+    let part: Vec<u32> = label.iter().map(|&l| groups.root[l as usize]).collect();
+    let (out, removed) = cut_between(mask, &comps, seeds, &part);
     // Fragments the cut left without a seed are not ventricles.
     let out = select_seeded(&out, &components(&out, conn), seeds)?;
     let splits = (1..by_comp.len())
-        .filter(|&c| by_comp[c].len() > 1)
-        .map(|c| {
-            let (level, at) = pass[c].unwrap_or((0.0, 0));
-            Split {
-                seeds: by_comp[c].iter().map(|&n| seeds[n]).collect(),
-                neck: 2.0 * level,
-                at: ijk(mask.dims, at),
-                removed: removed[c],
-            }
+        .filter_map(|c| groups.split_of(&by_comp[c], seeds, mask.dims, removed[c]))
+        .collect();
+    let joined = groups
+        .joins
+        .iter()
+        .map(|&(a, b, level, centre)| Joined {
+            seeds: [seeds[a as usize - 1], seeds[b as usize - 1]],
+            narrowest: 2.0 * level,
+            centres: 2.0 * centre,
         })
         .collect();
-    Ok((out, splits))
+    Ok(SeedParts {
+        mask: out,
+        splits,
+        joined,
+    })
+}
+
+/// The flat index of a seed voxel; bad input when it is outside the grid or the mask, or its
+/// component reaches the image border.
+fn seed_voxel(mask: &Volume, comps: &Components, s: [usize; 3]) -> Result<usize> {
+    if s[0] >= mask.dims[0] || s[1] >= mask.dims[1] || s[2] >= mask.dims[2] {
+        let e = ImageError::SeedOutside {
+            seed: s,
+            dims: mask.dims,
+        };
+        return Err(e.into());
+    }
+    let p = mask.index(s[0], s[1], s[2]);
+    let l = comps.labels[p];
+    if l == 0 {
+        return Err(ImageError::SeedNotInside { seed: s }.into());
+    }
+    if comps.touches_border[l as usize - 1] {
+        return Err(ImageError::SeedTouchesBorder { seed: s }.into());
+    }
+    Ok(p)
+}
+
+/// The mask without the voxels of each part (`part`, 0 outside) that touch, by a face, an
+/// edge or a corner, a lower-numbered part (seeds are kept), and the voxels taken out per
+/// component of `comps`.
+fn cut_between(
+    mask: &Volume,
+    comps: &Components,
+    seeds: &[[usize; 3]],
+    part: &[u32],
+) -> (Volume, Vec<usize>) {
+    let mut is_seed = vec![false; mask.len()];
+    seeds
+        .iter()
+        .for_each(|s| is_seed[mask.index(s[0], s[1], s[2])] = true);
+    let full = Connectivity::Full.offsets(mask.is_2d());
+    let cut: Vec<usize> = (0..mask.len())
+        .filter(|&p| part[p] != 0 && !is_seed[p])
+        .filter(|&p| neighbours(mask.dims, p, &full).any(|q| part[q] != 0 && part[q] < part[p]))
+        .collect();
+    let mut removed = vec![0usize; comps.sizes.len() + 1];
+    let mut keep: Vec<bool> = part.iter().map(|&l| l != 0).collect();
+    for &p in &cut {
+        removed[comps.labels[p] as usize] += 1;
+        keep[p] = false;
+    }
+    let out = mask.with_data(keep.iter().map(|&k| f32::from(u8::from(k))).collect());
+    (out, removed)
+}
+
+/// The passes of a seeded watershed: per pair of basins `(a, b)`, `a < b`, that meet, the
+/// highest place where they do (distance, voxel).
+type Passes = std::collections::BTreeMap<(u32, u32), (f64, usize)>;
+
+/// The seeds' basins grouped into ventricle parts: basins taken pair by pair from the highest
+/// pass down, and joined when the pass is at least [`NECK_RATIO`] of the shallower group's
+/// depth (a group's depth is its deepest basin's).
+struct Groups {
+    /// Per basin label (index 0 for outside): the label of its group's first basin.
+    root: Vec<u32>,
+    /// The pairs joined: basins, pass level, the shallower group's depth.
+    joins: Vec<(u32, u32, f64, f64)>,
+    /// The pairs kept apart: basins, pass level, pass voxel, the shallower group's depth.
+    cuts: Vec<(u32, u32, f64, usize, f64)>,
+}
+
+impl Groups {
+    fn of(pass: &Passes, depth: &[f64]) -> Self {
+        let mut parent: Vec<u32> = (0..depth.len() as u32).collect();
+        let mut deepest = depth.to_vec();
+        let find = |parent: &[u32], mut a: u32| {
+            while parent[a as usize] != a {
+                a = parent[a as usize];
+            }
+            a
+        };
+        let mut order: Vec<(&(u32, u32), &(f64, usize))> = pass.iter().collect();
+        order.sort_by(|x, y| y.1 .0.total_cmp(&x.1 .0).then(x.0.cmp(y.0)));
+        let (mut joins, mut cuts) = (Vec::new(), Vec::new());
+        for (&(a, b), &(level, at)) in order {
+            let (ra, rb) = (find(&parent, a), find(&parent, b));
+            if ra == rb {
+                continue;
+            }
+            let centre = deepest[ra as usize].min(deepest[rb as usize]);
+            if level >= NECK_RATIO * centre {
+                let (lo, hi) = (ra.min(rb), ra.max(rb));
+                parent[hi as usize] = lo;
+                deepest[lo as usize] = deepest[ra as usize].max(deepest[rb as usize]);
+                joins.push((a, b, level, centre));
+            } else {
+                cuts.push((a, b, level, at, centre));
+            }
+        }
+        let root = (0..depth.len() as u32).map(|l| find(&parent, l)).collect();
+        // A pair cut before its basins were joined through a third is not a cut.
+        let cuts = cuts
+            .into_iter()
+            .filter(|c| find(&parent, c.0) != find(&parent, c.1))
+            .collect();
+        Groups { root, joins, cuts }
+    }
+
+    /// The split of the component holding the seeds `members` (by index), when they fall in
+    /// several groups: at its highest pass between different groups.
+    fn split_of(
+        &self,
+        members: &[usize],
+        seeds: &[[usize; 3]],
+        dims: [usize; 3],
+        removed: usize,
+    ) -> Option<Split> {
+        let labels: Vec<u32> = members.iter().map(|&n| n as u32 + 1).collect();
+        let best = self
+            .cuts
+            .iter()
+            .filter(|c| labels.contains(&c.0))
+            .max_by(|x, y| x.2.total_cmp(&y.2))?;
+        Some(Split {
+            seeds: members.iter().map(|&n| seeds[n]).collect(),
+            neck: 2.0 * best.2,
+            centres: 2.0 * best.4,
+            at: ijk(dims, best.3),
+            removed,
+        })
+    }
 }
 
 /// The seeded watershed: floods `label` from the queued seeds within their components,
-/// highest distance first. Returns per component the pass point, the highest place where two
-/// parts met (distance, voxel).
+/// highest distance first. Returns the passes between the basins that meet.
 fn flood(
     dims: [usize; 3],
     comps: &Components,
@@ -575,8 +726,8 @@ fn flood(
     offsets: Vec<[isize; 3]>,
     label: &mut [u32],
     mut heap: std::collections::BinaryHeap<Queued>,
-) -> Vec<Option<(f64, usize)>> {
-    let mut pass: Vec<Option<(f64, usize)>> = vec![None; comps.sizes.len() + 1];
+) -> Passes {
+    let mut pass = Passes::new();
     let mut arrived = heap.len();
     while let Some(Queued(d, _, p)) = heap.pop() {
         for q in neighbours(dims, p, &offsets) {
@@ -588,10 +739,11 @@ fn flood(
                 arrived += 1;
                 heap.push(Queued(dist[q], arrived, q));
             } else if label[q] != label[p] {
-                let c = comps.labels[p] as usize;
+                let key = (label[p].min(label[q]), label[p].max(label[q]));
                 let level = d.min(dist[q]);
-                if pass[c].is_none_or(|(best, _)| level > best) {
-                    pass[c] = Some((level, p));
+                let e = pass.entry(key).or_insert((level, p));
+                if level > e.0 {
+                    *e = (level, p);
                 }
             }
         }
@@ -628,7 +780,8 @@ fn merged_parts(out: &Volume, raw: &Volume, conn: Connectivity) -> Vec<Merged> {
 }
 
 /// [`segment_ventricles`] with the seeds as components: two seeds in one connected region
-/// split it along its thinnest neck ([`split_by_seeds`]), and a seeded component that reaches
+/// split it along its thinnest neck where there is one, else they are one component
+/// ([`split_by_seeds`]), and a seeded component that reaches
 /// the image border is refused. Also says which components the filter merged from separate
 /// parts of the unfiltered threshold mask.
 pub fn segment_ventricles_split(vol: &Volume, p: &SegmentParams) -> Result<Segmentation> {
@@ -639,6 +792,7 @@ pub fn segment_ventricles_split(vol: &Volume, p: &SegmentParams) -> Result<Segme
             mask,
             threshold,
             splits: Vec::new(),
+            joined: Vec::new(),
             merged,
         });
     }
@@ -655,12 +809,13 @@ pub fn segment_ventricles_split(vol: &Volume, p: &SegmentParams) -> Result<Segme
         Some(k) if k > 1 => threshold(vol, t, p.side).ok(),
         _ => None,
     };
-    let (mask, splits) = split_by_seeds(&m, p.connectivity, &p.seeds, raw.as_ref())?;
-    let merged = merged_by_filter(vol, &mask, t, p);
+    let parts = split_by_seeds(&m, p.connectivity, &p.seeds, raw.as_ref())?;
+    let merged = merged_by_filter(vol, &parts.mask, t, p);
     Ok(Segmentation {
-        mask,
+        mask: parts.mask,
         threshold: t,
-        splits,
+        splits: parts.splits,
+        joined: parts.joined,
         merged,
     })
 }
@@ -813,8 +968,9 @@ mod tests {
     fn two_seeds_in_one_region_split_it_at_the_neck() {
         let m = dumbbell(3);
         assert_eq!(components(&m, Connectivity::Face).sizes.len(), 1);
-        let (out, splits) =
-            split_by_seeds(&m, Connectivity::Face, &[[12, 16, 0], [36, 16, 0]], None).unwrap();
+        let r = split_by_seeds(&m, Connectivity::Face, &[[12, 16, 0], [36, 16, 0]], None).unwrap();
+        let (out, splits) = (r.mask, r.splits);
+        assert!(r.joined.is_empty());
         let c = components(&out, Connectivity::Full);
         assert_eq!(c.sizes.len(), 2, "the parts still touch");
         assert_eq!(splits.len(), 1);
@@ -823,12 +979,13 @@ mod tests {
         assert!(s.neck >= 2.0 && s.neck <= 4.0, "{}", s.neck);
         assert!((18..=30).contains(&s.at[0]), "{:?}", s.at);
         assert!(s.removed >= 3 && s.removed <= 9, "{}", s.removed);
+        assert!((s.centres - 16.0).abs() < 1e-9, "{}", s.centres);
         // Each part is one disc and about half the bar.
         assert!(c.sizes[0].abs_diff(c.sizes[1]) <= 12, "{:?}", c.sizes);
         // One seed: the region is kept whole.
-        let (one, none) = split_by_seeds(&m, Connectivity::Face, &[[12, 16, 0]], None).unwrap();
-        assert!(none.is_empty());
-        assert_eq!(one.data, m.data);
+        let one = split_by_seeds(&m, Connectivity::Face, &[[12, 16, 0]], None).unwrap();
+        assert!(one.splits.is_empty() && one.joined.is_empty());
+        assert_eq!(one.mask.data, m.data);
         // A seed in the background, or in a region that reaches the border, is refused.
         assert!(split_by_seeds(&m, Connectivity::Face, &[[1, 1, 0]], None).is_err());
         let mut b = m.clone();
@@ -836,6 +993,84 @@ mod tests {
         (1..6).for_each(|i| b.set(i, 16, 0, 1.0));
         let e = split_by_seeds(&b, Connectivity::Face, &[[12, 16, 0]], None).unwrap_err();
         assert!(e.to_string().contains("border"), "{e}");
+    }
+
+    #[test]
+    fn a_neck_is_narrower_than_half_the_shallower_part() {
+        // Discs of depth 8: a bar 5 thick passes at 3 (3/8 < 1/2): split; a bar 9 thick passes
+        // at 5 (5/8 >= 1/2): one part, said, and the mask kept whole.
+        let seeds = [[12, 16, 0], [36, 16, 0]];
+        let thin = split_by_seeds(&dumbbell(5), Connectivity::Face, &seeds, None).unwrap();
+        assert_eq!(thin.splits.len(), 1);
+        assert!(
+            (thin.splits[0].neck - 6.0).abs() < 1e-9,
+            "{:?}",
+            thin.splits
+        );
+        assert!(thin.joined.is_empty());
+        assert_eq!(components(&thin.mask, Connectivity::Full).sizes.len(), 2);
+        let m = dumbbell(9);
+        let wide = split_by_seeds(&m, Connectivity::Face, &seeds, None).unwrap();
+        assert!(wide.splits.is_empty(), "{:?}", wide.splits);
+        assert_eq!(wide.mask.data, m.data);
+        assert_eq!(wide.joined.len(), 1);
+        let j = &wide.joined[0];
+        assert_eq!(j.seeds, seeds);
+        assert!((j.narrowest - 10.0).abs() < 1e-9, "{j:?}");
+        assert!((j.centres - 16.0).abs() < 1e-9, "{j:?}");
+    }
+
+    /// A disc of radius `r` centred at `(cx, cy)` drawn into `m`.
+    fn disc(m: &mut Volume, cx: f64, cy: f64, r: f64) {
+        for j in 0..m.dims[1] {
+            for i in 0..m.dims[0] {
+                if (i as f64 - cx).powi(2) + (j as f64 - cy).powi(2) < r * r {
+                    m.set(i, j, 0, 1.0);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn two_seeds_near_each_other_in_one_disc_are_one_part() {
+        let mut m = Volume::filled([40, 40, 1], 0.0);
+        disc(&mut m, 20.0, 20.0, 10.0);
+        // A voxel apart at the centre, and far apart off the centre: never cut.
+        for seeds in [[[20, 20, 0], [21, 19, 0]], [[14, 20, 0], [26, 20, 0]]] {
+            let r = split_by_seeds(&m, Connectivity::Face, &seeds, None).unwrap();
+            assert!(r.splits.is_empty(), "{seeds:?}: {:?}", r.splits);
+            assert_eq!(r.mask.data, m.data, "{seeds:?}");
+            assert_eq!(r.joined.len(), 1);
+            let j = &r.joined[0];
+            assert!(j.narrowest >= NECK_RATIO * j.centres, "{j:?}");
+            assert!(j.centres <= 20.0, "{j:?}");
+        }
+        // A third seed across a thin neck: the two in the disc are one part, the third its
+        // own, and the cut is only between them (at the neck, not through the disc).
+        let mut big = Volume::filled([56, 40, 1], 0.0);
+        disc(&mut big, 20.0, 20.0, 10.0);
+        disc(&mut big, 43.0, 20.0, 8.0);
+        for (i, j) in (28..38).flat_map(|i| (19..22).map(move |j| (i, j))) {
+            big.set(i, j, 0, 1.0);
+        }
+        let seeds = [[20, 20, 0], [21, 19, 0], [43, 20, 0]];
+        let r = split_by_seeds(&big, Connectivity::Face, &seeds, None).unwrap();
+        assert_eq!(r.joined.len(), 1, "{:?}", r.joined);
+        assert_eq!(r.joined[0].seeds, [seeds[0], seeds[1]]);
+        assert_eq!(r.splits.len(), 1);
+        assert_eq!(r.splits[0].seeds.len(), 3);
+        assert!((29..=36).contains(&r.splits[0].at[0]), "{:?}", r.splits[0]);
+        let c = components(&r.mask, Connectivity::Full);
+        assert_eq!(c.sizes.len(), 2);
+        let l = |v: [usize; 3]| c.labels[big.index(v[0], v[1], v[2])];
+        assert_eq!(l(seeds[0]), l(seeds[1]));
+        assert_ne!(l(seeds[0]), l(seeds[2]));
+        // The disc is whole but for its rim at the neck.
+        for (i, j) in (0..40).flat_map(|i| (0..40).map(move |j| (i, j))) {
+            if (i as f64 - 20.0).powi(2) + (j as f64 - 20.0).powi(2) < 81.0 {
+                assert_eq!(r.mask.get(i, j, 0), 1.0, "({i},{j})");
+            }
+        }
     }
 
     #[test]
@@ -862,8 +1097,21 @@ mod tests {
         };
         let s = segment_ventricles_split(&v, &seeded).unwrap();
         assert_eq!(s.splits.len(), 1);
+        assert!(s.joined.is_empty());
         assert!(s.merged.is_empty());
-        assert_eq!(components(&s.mask, Connectivity::Full).sizes.len(), 2);
+        let c = components(&s.mask, Connectivity::Full);
+        assert_eq!(c.sizes.len(), 2);
+        // Along the septum: its width on the unfiltered mask is nothing, and each part holds
+        // one bar whole but for the column next to the septum (the cut is there, one voxel).
+        let split = &s.splits[0];
+        assert!(split.neck < 1e-9 && split.centres >= 4.0, "{split:?}");
+        assert!((9..=11).contains(&split.at[0]), "{split:?}");
+        for (bar, seed) in [(4..9, [6, 10, 0]), (12..17, [14, 10, 0])] {
+            let l = c.labels[v.index(seed[0], seed[1], 0)];
+            for (i, j) in bar.clone().flat_map(|i| (5..15).map(move |j| (i, j))) {
+                assert_eq!(c.labels[v.index(i, j, 0)], l, "({i},{j})");
+            }
+        }
     }
 
     #[test]

@@ -216,8 +216,9 @@ pub fn identities(segmented: &[Segmented], conn: Connectivity) -> Vec<Identity> 
     out
 }
 
-/// Notes on the topology the segmentation of time `t` chose: regions split between seeds, and
-/// components the filter merged from separate parts, with the remedy.
+/// Notes on the topology the segmentation of time `t` chose: regions split between seeds,
+/// seeds found in one part (one component), and components the filter merged from separate
+/// parts, with the remedy.
 pub fn note_segmentation<const D: usize>(
     t: usize,
     scan: &Scan<D>,
@@ -225,22 +226,31 @@ pub fn note_segmentation<const D: usize>(
     sink: &mut dyn Sink<D>,
 ) {
     let k = scan.segmentation.filter.unwrap_or(1);
+    let voxel = |v: &[usize; 3]| format!("({},{},{})", v[0], v[1], v[2]);
     for s in &seg.splits {
-        let seeds: Vec<String> = s
-            .seeds
-            .iter()
-            .map(|v| format!("({},{},{})", v[0], v[1], v[2]))
-            .collect();
+        let seeds: Vec<String> = s.seeds.iter().map(voxel).collect();
         sink.note(&format!(
             "time {t} ({}): seeds {} fell in one connected region; split between them along its \
-             thinnest neck ({:.2} wide near voxel ({},{},{}); {} voxels taken out)",
+             thinnest neck ({:.2} wide near voxel {} against {:.2} at the centre of the \
+             narrower part; {} voxels taken out)",
             scan.name,
             seeds.join(", "),
             s.neck,
-            s.at[0],
-            s.at[1],
-            s.at[2],
+            voxel(&s.at),
+            s.centres,
             s.removed
+        ));
+    }
+    for j in &seg.joined {
+        sink.note(&format!(
+            "time {t} ({}): seeds {} and {} lie in one ventricle part: no neck between them \
+             (narrowest {:.2} wide against {:.2} at their centres); tracked as one component \
+             (it splits, a topology event, when a septum opens)",
+            scan.name,
+            voxel(&j.seeds[0]),
+            voxel(&j.seeds[1]),
+            j.narrowest,
+            j.centres
         ));
     }
     for m in &seg.merged {
