@@ -804,11 +804,14 @@ pub fn segment_ventricles_split(vol: &Volume, p: &SegmentParams) -> Result<Segme
         Some(t) => t,
         None => otsu(&filtered)?,
     };
-    let m = threshold(&filtered, t, p.side)?;
+    let mut m = threshold(&filtered, t, p.side)?;
     let raw = match p.filter {
         Some(k) if k > 1 => threshold(vol, t, p.side).ok(),
         _ => None,
     };
+    if let (Some(k), Some(raw)) = (p.filter, raw.as_ref()) {
+        m = unfiltered_rim(&m, raw, k / 2)?;
+    }
     let parts = split_by_seeds(&m, p.connectivity, &p.seeds, raw.as_ref())?;
     let merged = merged_by_filter(vol, &parts.mask, t, p);
     Ok(Segmentation {
@@ -818,6 +821,23 @@ pub fn segment_ventricles_split(vol: &Volume, p: &SegmentParams) -> Result<Segme
         joined: parts.joined,
         merged,
     })
+}
+
+/// The filtered threshold mask `filtered` with its rim, the voxels within `r` of its
+/// boundary (the filter's half width), taken from the unfiltered mask `raw`: the filter keeps
+/// the noise out of the inside and decides what its core joins (a septum it bridged is still
+/// bridged there, for [`split_by_seeds`] to cut), but at the rim it moves the boundary, and
+/// most at a horn's tip, which a mean filter rounds off by up to `r` voxels.
+fn unfiltered_rim(filtered: &Volume, raw: &Volume, r: usize) -> Result<Volume> {
+    if r == 0 {
+        return Ok(filtered.clone());
+    }
+    let core = erode(filtered, r)?;
+    let reach = dilate(filtered, r)?;
+    let data = (core.data.iter().zip(&reach.data).zip(&raw.data))
+        .map(|((&c, &n), &w)| f32::from(u8::from(c > 0.0 || (n > 0.0 && w > 0.0))))
+        .collect();
+    Ok(filtered.with_data(data))
 }
 
 /// The components of `mask` that the filter of `p` merged from parts of the unfiltered mask.
@@ -1112,6 +1132,31 @@ mod tests {
                 assert_eq!(c.labels[v.index(i, j, 0)], l, "({i},{j})");
             }
         }
+    }
+
+    #[test]
+    fn the_rim_is_the_unfiltered_threshold_and_the_inside_the_filtered_one() {
+        // A dark wedge whose tip a 3x3 mean filter rounds off, with a bright noise voxel deep
+        // inside it.
+        let mut v = Volume::filled([32, 32, 1], 100.0);
+        for j in 4..26usize {
+            let w = (j - 4) / 2;
+            (16 - w..=16 + w).for_each(|i| v.set(i, j, 0, 0.0));
+        }
+        let raw = threshold(&v, 50.0, Side::Below).unwrap();
+        v.set(16, 20, 0, 100.0);
+        let p = SegmentParams {
+            filter: Some(3),
+            threshold: Some(50.0),
+            seeds: vec![[16, 16, 0]],
+            ..SegmentParams::default()
+        };
+        let filtered = threshold(&mean_filter(&v, 3).unwrap(), 50.0, Side::Below).unwrap();
+        let lost = |m: &Volume| (0..m.len()).filter(|&i| raw.data[i] > m.data[i]).count();
+        assert!(lost(&filtered) >= 3, "{}", lost(&filtered));
+        let s = segment_ventricles_split(&v, &p).unwrap();
+        // The tip is back, and the noise voxel is no hole.
+        assert_eq!(s.mask.data, raw.data);
     }
 
     #[test]
