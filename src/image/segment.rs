@@ -665,10 +665,11 @@ impl Groups {
             }
             a
         };
-        let mut order: Vec<(&(u32, u32), &(f64, usize))> = pass.iter().collect();
-        order.sort_by(|x, y| y.1 .0.total_cmp(&x.1 .0).then(x.0.cmp(y.0)));
+        let mut order: Vec<((u32, u32), (f64, usize))> =
+            pass.iter().map(|(&k, &v)| (k, v)).collect();
+        order.sort_by(|x, y| y.1 .0.total_cmp(&x.1 .0).then(x.0.cmp(&y.0)));
         let (mut joins, mut cuts) = (Vec::new(), Vec::new());
-        for (&(a, b), &(level, at)) in order {
+        for ((a, b), (level, at)) in order {
             let (ra, rb) = (find(&parent, a), find(&parent, b));
             if ra == rb {
                 continue;

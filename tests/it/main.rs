@@ -29,6 +29,7 @@ mod pipeline;
 mod reference_meshes;
 mod reproducible;
 mod resume;
+mod seed_parts;
 mod topology;
 mod track;
 mod tracking;
