@@ -87,6 +87,7 @@ impl OutputFolder {
             let (saved, keep) = resume::load(out)?;
             if let Some(last) = saved.last() {
                 resume::same_run(out, last, opts.provenance.as_ref())?;
+                resume::scans_unchanged(out, &last.inputs)?;
             }
             Some(Pending { saved, keep })
         } else {

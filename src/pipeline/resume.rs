@@ -345,6 +345,17 @@ pub fn same_run(out: &Path, last: &Saved, p: Option<&Provenance>) -> Result<()> 
     )))
 }
 
+/// Refuses to resume when a scan the folder recorded (by the name it was read from) has other
+/// bytes now: checked when the folder is opened, before any scan is segmented, so that a changed
+/// scan is said at once and not after minutes of work.
+pub fn scans_unchanged(out: &Path, then: &[InputChecksum]) -> Result<()> {
+    let now = then
+        .iter()
+        .map(|c| super::checksum(Path::new(&c.file)))
+        .collect::<Result<Vec<_>>>()?;
+    same_inputs(out, then, &now)
+}
+
 /// Refuses to resume when a scan's size or checksum differs from the one the folder recorded
 /// (`now` and `then`: the scenario file, then the scans).
 pub fn same_inputs(out: &Path, then: &[InputChecksum], now: &[InputChecksum]) -> Result<()> {

@@ -210,11 +210,10 @@ fn resume_refuses_another_scenario_and_a_folder_without_a_complete_time() {
     assert_eq!(code, 2, "--resume and --force exclude each other: {err}");
 }
 
-#[test]
-fn resume_refuses_a_scan_that_changed_and_leaves_the_folder_as_it_was() {
-    let dir = tempfile::tempdir().unwrap();
-    // The shipped 2D series copied beside the scenario, so that one scan can change.
-    let scans = dir.path().join("phantom2d");
+/// The shipped 2D series copied beside its scenario in `dir` (so that a scan can change), run
+/// and stopped after time 1: the scenario, the scans' folder and the output folder.
+fn stopped_copy(dir: &Path) -> (PathBuf, PathBuf, PathBuf) {
+    let scans = dir.join("phantom2d");
     std::fs::create_dir(&scans).unwrap();
     for e in std::fs::read_dir(data().join("phantom2d")).unwrap() {
         let e = e.unwrap();
@@ -223,11 +222,18 @@ fn resume_refuses_a_scan_that_changed_and_leaves_the_folder_as_it_was() {
     let text = std::fs::read_to_string(data().join("scenarios/phantom2d_sim3.toml"))
         .unwrap()
         .replace("../phantom2d/", &format!("{}/", scans.display()));
-    let scenario = dir.path().join("sim3.toml");
+    let scenario = dir.join("sim3.toml");
     std::fs::write(&scenario, text).unwrap();
-    let out = dir.path().join("out");
+    let out = dir.join("out");
     let (code, err) = run(&scenario, &out, &["--stop-after", "time:1"]);
     assert_eq!(code, 130, "{err}");
+    (scenario, scans, out)
+}
+
+#[test]
+fn resume_refuses_a_scan_that_changed_and_leaves_the_folder_as_it_was() {
+    let dir = tempfile::tempdir().unwrap();
+    let (scenario, scans, out) = stopped_copy(dir.path());
     let before = files(&out);
 
     // The second scan replaced by the third: a valid image, other bytes.
@@ -237,6 +243,26 @@ fn resume_refuses_a_scan_that_changed_and_leaves_the_folder_as_it_was() {
     assert!(
         err.contains("image_t1.png") && err.contains("changed"),
         "names the scan that changed: {err}"
+    );
+    assert!(files(&out) == before, "a refused resume changes nothing");
+}
+
+#[test]
+fn a_changed_scan_is_refused_before_any_scan_is_segmented() {
+    let dir = tempfile::tempdir().unwrap();
+    let (scenario, scans, out) = stopped_copy(dir.path());
+    let before = files(&out);
+
+    // The second scan made black: it reads, but its segmentation fails, so only a check made
+    // before segmenting names the change (after, the run would stop at that scan instead).
+    let t1 = scans.join("image_t1.png");
+    let (w, h) = image::image_dimensions(&t1).unwrap();
+    image::GrayImage::new(w, h).save(&t1).unwrap();
+    let (code, err) = run(&scenario, &out, &["--resume"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("image_t1.png") && err.contains("changed since the folder was written"),
+        "names the scan that changed, not its segmentation: {err}"
     );
     assert!(files(&out) == before, "a refused resume changes nothing");
 }
