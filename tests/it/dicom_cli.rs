@@ -3,18 +3,10 @@
 
 use std::path::Path;
 
-use dicom_core::value::PrimitiveValue;
-use dicom_core::{dicom_value, Tag, VR};
-use dicom_object::mem::InMemElement;
-use dicom_object::meta::FileMetaTableBuilder;
-use dicom_object::InMemDicomObject;
 use ventrack::io::{read_volume, VolumeReadOptions as ReadOptions};
 
+use crate::common::dicom::{write_slice as write_dicom, Slice};
 use crate::common::ventrack;
-
-fn ds(values: &[f64]) -> PrimitiveValue {
-    PrimitiveValue::Strs(values.iter().map(|v| format!("{v}")).collect())
-}
 
 const NX: usize = 12;
 const NY: usize = 10;
@@ -33,63 +25,21 @@ fn hu(i: usize, j: usize, k: usize) -> i32 {
 /// Slice `k` of an axial CT series: 0.8 x 0.5 mm pixels, 2.5 mm apart, stored as
 /// `(HU + 1024) / 2` (slope 2, intercept -1024).
 fn write_slice(path: &Path, k: usize) {
-    let el = |tag: Tag, vr: VR, v: PrimitiveValue| InMemElement::new(tag, vr, v);
-    let uid = format!("1.2.826.0.1.7.{k}");
-    let stored: Vec<u16> = (0..NY)
+    let stored = (0..NY)
         .flat_map(|j| (0..NX).map(move |i| ((hu(i, j, k) + 1024) / 2) as u16))
         .collect();
-    let obj = InMemDicomObject::from_element_iter([
-        el(
-            Tag(0x0008, 0x0016),
-            VR::UI,
-            dicom_value!(Str, "1.2.840.10008.5.1.4.1.1.2"),
-        ),
-        el(Tag(0x0008, 0x0018), VR::UI, dicom_value!(Str, uid.clone())),
-        el(
-            Tag(0x0020, 0x000E),
-            VR::UI,
-            dicom_value!(Str, "1.2.826.0.1.7"),
-        ),
-        el(
-            Tag(0x0020, 0x0032),
-            VR::DS,
-            ds(&[-4.0, -2.0, 10.0 + 2.5 * k as f64]),
-        ),
-        el(
-            Tag(0x0020, 0x0037),
-            VR::DS,
-            ds(&[1.0, 0.0, 0.0, 0.0, 1.0, 0.0]),
-        ),
-        el(Tag(0x0028, 0x0002), VR::US, dicom_value!(U16, 1)),
-        el(
-            Tag(0x0028, 0x0004),
-            VR::CS,
-            dicom_value!(Str, "MONOCHROME2"),
-        ),
-        el(Tag(0x0028, 0x0010), VR::US, dicom_value!(U16, NY as u16)),
-        el(Tag(0x0028, 0x0011), VR::US, dicom_value!(U16, NX as u16)),
-        el(Tag(0x0028, 0x0030), VR::DS, ds(&[0.5, 0.8])),
-        el(Tag(0x0028, 0x0100), VR::US, dicom_value!(U16, 16)),
-        el(Tag(0x0028, 0x0101), VR::US, dicom_value!(U16, 16)),
-        el(Tag(0x0028, 0x0102), VR::US, dicom_value!(U16, 15)),
-        el(Tag(0x0028, 0x0103), VR::US, dicom_value!(U16, 0)),
-        el(Tag(0x0028, 0x1052), VR::DS, ds(&[-1024.0])),
-        el(Tag(0x0028, 0x1053), VR::DS, ds(&[2.0])),
-        el(
-            Tag(0x7FE0, 0x0010),
-            VR::OW,
-            PrimitiveValue::U16(stored.into()),
-        ),
-    ]);
-    obj.with_meta(
-        FileMetaTableBuilder::new()
-            .transfer_syntax("1.2.840.10008.1.2.1")
-            .media_storage_sop_class_uid("1.2.840.10008.5.1.4.1.1.2")
-            .media_storage_sop_instance_uid(uid),
-    )
-    .unwrap()
-    .write_to_file(path)
-    .unwrap();
+    let slice = Slice {
+        sop_class: "1.2.840.10008.5.1.4.1.1.2",
+        series: "1.2.826.0.1.7".into(),
+        instance: format!("1.2.826.0.1.7.{k}"),
+        size: [NX, NY],
+        pixel_spacing: [0.5, 0.8],
+        position: [-4.0, -2.0, 10.0 + 2.5 * k as f64],
+        rescale: [-1024.0, 2.0],
+        stored,
+        extra: Vec::new(),
+    };
+    write_dicom(path, slice);
 }
 
 #[test]

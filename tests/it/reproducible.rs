@@ -7,13 +7,12 @@ use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use dicom_core::value::PrimitiveValue;
-use dicom_core::{dicom_value, Tag, VR};
+use dicom_core::{Tag, VR};
 use dicom_object::mem::InMemElement;
-use dicom_object::meta::FileMetaTableBuilder;
-use dicom_object::InMemDicomObject;
 use ventrack::image::Volume;
 use ventrack::io::{read_volume, VolumeReadOptions};
 
+use crate::common::dicom::{write_slice, Slice};
 use crate::common::{s, ventrack};
 
 fn data() -> PathBuf {
@@ -163,80 +162,40 @@ const PATIENT: [(Tag, &str); 3] = [
     (Tag(0x0010, 0x0030), "19520317"),
 ];
 
-fn ds(values: &[f64]) -> PrimitiveValue {
-    PrimitiveValue::Strs(values.iter().map(|v| format!("{v}")).collect())
-}
-
 /// Writes `vol` as an axial DICOM series (one file per slice, stored value = 10 x intensity,
 /// rescale slope 0.1) carrying the patient tags.
 fn write_series(dir: &Path, vol: &Volume, series: usize) {
     std::fs::create_dir_all(dir).unwrap();
     let [nx, ny, nz] = vol.dims;
     let [dx, dy, dz] = vol.spacing;
-    let el = |tag: Tag, vr: VR, v: PrimitiveValue| InMemElement::new(tag, vr, v);
     for k in 0..nz {
-        let uid = format!("1.2.826.0.1.9.{series}.{k}");
-        let stored: Vec<u16> = (0..ny)
+        let stored = (0..ny)
             .flat_map(|j| (0..nx).map(move |i| (i, j)))
             .map(|(i, j)| (10.0 * vol.data[vol.index(i, j, k)]).round().max(0.0) as u16)
             .collect();
-        let mut elements = vec![
-            el(
-                Tag(0x0008, 0x0016),
-                VR::UI,
-                dicom_value!(Str, "1.2.840.10008.5.1.4.1.1.4"),
-            ),
-            el(Tag(0x0008, 0x0018), VR::UI, dicom_value!(Str, uid.clone())),
-            el(
-                Tag(0x0020, 0x000E),
-                VR::UI,
-                PrimitiveValue::from(format!("1.2.826.0.1.9.{series}")),
-            ),
-            el(Tag(0x0020, 0x0032), VR::DS, ds(&[0.0, 0.0, dz * k as f64])),
-            el(
-                Tag(0x0020, 0x0037),
-                VR::DS,
-                ds(&[1.0, 0.0, 0.0, 0.0, 1.0, 0.0]),
-            ),
-            el(Tag(0x0028, 0x0002), VR::US, dicom_value!(U16, 1)),
-            el(
-                Tag(0x0028, 0x0004),
-                VR::CS,
-                dicom_value!(Str, "MONOCHROME2"),
-            ),
-            el(Tag(0x0028, 0x0010), VR::US, dicom_value!(U16, ny as u16)),
-            el(Tag(0x0028, 0x0011), VR::US, dicom_value!(U16, nx as u16)),
-            el(Tag(0x0028, 0x0030), VR::DS, ds(&[dy, dx])),
-            el(Tag(0x0028, 0x0100), VR::US, dicom_value!(U16, 16)),
-            el(Tag(0x0028, 0x0101), VR::US, dicom_value!(U16, 16)),
-            el(Tag(0x0028, 0x0102), VR::US, dicom_value!(U16, 15)),
-            el(Tag(0x0028, 0x0103), VR::US, dicom_value!(U16, 0)),
-            el(Tag(0x0028, 0x1052), VR::DS, ds(&[0.0])),
-            el(Tag(0x0028, 0x1053), VR::DS, ds(&[0.1])),
-            el(
-                Tag(0x7FE0, 0x0010),
-                VR::OW,
-                PrimitiveValue::U16(stored.into()),
-            ),
-        ];
-        for (tag, value) in PATIENT {
-            let vr = match tag.element() {
-                0x0010 => VR::PN,
-                0x0030 => VR::DA,
-                _ => VR::LO,
-            };
-            elements.push(el(tag, vr, PrimitiveValue::from(value)));
-        }
-        InMemDicomObject::from_element_iter(elements)
-            .with_meta(
-                FileMetaTableBuilder::new()
-                    .transfer_syntax("1.2.840.10008.1.2.1")
-                    .media_storage_sop_class_uid("1.2.840.10008.5.1.4.1.1.4")
-                    .media_storage_sop_instance_uid(uid),
-            )
-            .unwrap()
-            .write_to_file(dir.join(format!("IM{k:03}")))
-            .unwrap();
+        let extra = PATIENT
+            .iter()
+            .map(|&(tag, value)| {
+                let vr = match tag.element() {
+                    0x0010 => VR::PN,
+                    0x0030 => VR::DA,
+                    _ => VR::LO,
+                };
+                InMemElement::new(tag, vr, PrimitiveValue::from(value))
+            })
+            .collect();
+        let slice = Slice {
+            sop_class: "1.2.840.10008.5.1.4.1.1.4",
+            series: format!("1.2.826.0.1.9.{series}"),
+            instance: format!("1.2.826.0.1.9.{series}.{k}"),
+            size: [nx, ny],
+            pixel_spacing: [dy, dx],
+            position: [0.0, 0.0, dz * k as f64],
+            rescale: [0.0, 0.1],
+            stored,
+            extra,
+        };
+        write_slice(&dir.join(format!("IM{k:03}")), slice);
     }
 }
 

@@ -2,6 +2,9 @@
 
 use std::path::PathBuf;
 
+#[allow(dead_code)]
+pub mod dicom;
+
 /// A reference mesh shipped in `data/meshes` (see `data/README.md`); missing is a broken
 /// checkout, not a reason to skip.
 #[allow(dead_code)]
