@@ -87,6 +87,11 @@ pub struct Args {
     /// own rim pushed along, as before partial volume).
     #[arg(long, default_value_t = PhantomParams::default().supersample)]
     pub supersample: usize,
+    /// Thick slices: every K slices of the input averaged into one scan slice (partial volume
+    /// across the slice, as a CT with 5 mm slices over a 1 mm anatomy), the noise added after;
+    /// the truth (coverage, masks) on the thick grid too. 3D only.
+    #[arg(long, value_name = "K", default_value_t = PhantomParams::default().slab)]
+    pub slab: usize,
     /// `-q`, `--json`: the rows of `truth.csv` (its column names) and the intensity levels.
     #[command(flatten)]
     pub print: super::args::Print,
@@ -127,6 +132,7 @@ pub fn run(a: Args) -> Result<()> {
         septa: a.septum.clone(),
         septum_radius: a.septum_radius,
         supersample: a.supersample,
+        slab: a.slab,
     };
     let scans = image::phantom(&img, &vent, &brain, &params).map_err(|e| e.in_file(&f.mask))?;
     prepare_out(&a, &f.out)?;

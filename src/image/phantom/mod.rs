@@ -59,6 +59,7 @@ use crate::Result;
 
 mod coverage;
 mod events;
+mod slab;
 
 use events::Events;
 
@@ -103,6 +104,9 @@ pub struct PhantomParams {
     pub septum_radius: f64,
     /// Sub-samples per voxel axis of the partial volume; 1 for binary rims.
     pub supersample: usize,
+    /// Slices of the given grid averaged into one scan slice (thick slices along the third
+    /// axis, partial volume across each); 1 for the given grid.
+    pub slab: usize,
 }
 
 impl Default for PhantomParams {
@@ -121,6 +125,7 @@ impl Default for PhantomParams {
             septa: Vec::new(),
             septum_radius: 2.0,
             supersample: 8,
+            slab: 1,
         }
     }
 }
@@ -198,6 +203,9 @@ pub fn phantom(
         if rigid.matrix != Matrix3::identity() || rigid.translation != Vector3::zeros() {
             a.move_rigidly(&rigid);
         }
+        if p.slab > 1 {
+            a.thicken(p.slab);
+        }
         add_noise(&mut a.image.data, p.noise, &mut rng);
         // Keep the given image's intensity range (an 8-bit input stays 8-bit).
         for v in a.image.data.iter_mut() {
@@ -266,6 +274,14 @@ fn check_inputs(
     }
     if !(1..=16).contains(&p.supersample) {
         return setting("the partial-volume sub-sampling must be 1 to 16 per axis");
+    }
+    if p.slab == 0 || (p.slab > 1 && 2 * p.slab > image.dims[2]) {
+        return setting(&format!(
+            "thick slices of {} slices need a 3D image of at least {} slices (it has {})",
+            p.slab,
+            2 * p.slab.max(1),
+            image.dims[2]
+        ));
     }
     Ok(())
 }
@@ -534,6 +550,25 @@ struct Anatomy {
 }
 
 impl Anatomy {
+    /// The scan taken with slices `k` times as thick: image, coverage, brain and displacement
+    /// averaged over each slab, the ventricle and brain masks at 1/2 of their averages.
+    fn thicken(&mut self, k: usize) {
+        let at_half = |v: &Volume| {
+            v.with_data(
+                v.data
+                    .iter()
+                    .map(|&c| f32::from(u8::from(c >= 0.5)))
+                    .collect(),
+            )
+        };
+        let dims = self.image.dims;
+        self.image = slab::thick(&self.image, k);
+        self.coverage = slab::thick(&self.coverage, k);
+        self.ventricles = at_half(&self.coverage);
+        self.brain = at_half(&slab::thick(&self.brain, k));
+        self.displacement = slab::average_slabs(&self.displacement, dims, 3, k);
+    }
+
     /// Moves the scan by `rigid`: the images, coverage and brain mask resampled (the ventricle
     /// mask is the moved coverage at 1/2), the displacement resampled and rotated.
     fn move_rigidly(&mut self, rigid: &Transform) {
