@@ -11,10 +11,10 @@
 //! at every time it exists, and what is tracked per vertex (the first scan's position, say) is
 //! interpolated for an inserted one from its parents.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 
-use crate::boundary::BoundaryError;
-use crate::geometry::{Dim, Dimension, Mesh, Point};
+use crate::boundary::{mesh_boundary, BoundaryError};
+use crate::geometry::{Dim, Dimension, Mesh, Point, Surface};
 use crate::image::Volume;
 use crate::levelset::{Contour, ZeroSet};
 use crate::quality::inverse_mean_ratio;
@@ -41,12 +41,31 @@ impl VertexIds {
     where
         Dim<D>: Dimension<D>,
     {
-        let mut next = 0;
-        let id = mesh
+        Self::of_mesh_from(mesh, &[], 0)
+    }
+
+    /// Ids `first, first + 1, ...` for the boundary and interface vertices of `mesh` (those with
+    /// `boundary_id > 0` and those listed in `also`), in vertex order, no parents: the ids of a
+    /// new mesh generation, which go on from the last generation's next free id.
+    pub fn of_mesh_from<const D: usize>(mesh: &Mesh<D>, also: &[u32], first: u64) -> Self
+    where
+        Dim<D>: Dimension<D>,
+    {
+        let mut on = mesh
             .boundary_id
             .iter()
-            .map(|&b| {
-                if b > 0 {
+            .map(|&b| b > 0)
+            .collect::<Vec<bool>>();
+        for &v in also {
+            if let Some(o) = on.get_mut(v as usize) {
+                *o = true;
+            }
+        }
+        let mut next = first;
+        let id = on
+            .iter()
+            .map(|&o| {
+                if o {
                     next += 1;
                     next - 1
                 } else {
@@ -60,6 +79,38 @@ impl VertexIds {
             next,
         }
     }
+
+    /// The id of every vertex in `vertices` as a signed integer (-1 for [`NO_ID`]), and its
+    /// two parents (-1, -1 for a vertex that was not inserted): the `vertex_id` and
+    /// `parent_ids` arrays of the output files.
+    pub fn arrays(&self, vertices: impl Iterator<Item = usize>) -> (Vec<i64>, Vec<i64>) {
+        let signed = |i: u64| if i == NO_ID { -1 } else { i as i64 };
+        let mut ids = Vec::new();
+        let mut parents = Vec::new();
+        for v in vertices {
+            let id = self.id.get(v).copied().unwrap_or(NO_ID);
+            ids.push(signed(id));
+            let p = self.parents.get(&id).copied().unwrap_or([NO_ID; 2]);
+            parents.extend(p.map(signed));
+        }
+        (ids, parents)
+    }
+}
+
+/// The shortest and longest boundary (and interface) edge of `mesh`; `[0, 0]` without one.
+pub fn edge_range<const D: usize>(mesh: &Mesh<D>) -> [f64; 2]
+where
+    Dim<D>: Dimension<D>,
+{
+    let lengths = boundary_edges(mesh)
+        .into_iter()
+        .map(|(a, b)| (mesh.points[a as usize] - mesh.points[b as usize]).norm());
+    lengths
+        .fold(None, |r: Option<[f64; 2]>, l| match r {
+            None => Some([l, l]),
+            Some([lo, hi]) => Some([lo.min(l), hi.max(l)]),
+        })
+        .unwrap_or([0.0; 2])
 }
 
 /// Parameters of [`adapt_boundary`].
@@ -485,4 +536,100 @@ where
     e.sort_unstable();
     e.dedup();
     e
+}
+
+/// The boundary of the adapted `mesh` (its facets and, per surface point, the mesh vertex),
+/// oriented facet by facet like the boundary before the adaptation, `old` (with the id of each
+/// of its points in `old_ids`): a facet with the ids of an old facet as that one, the others
+/// (around inserted or collapsed vertices) consistently with their neighbours across a shared
+/// ridge (a vertex in 2D, an edge in 3D). The mesh's own facets face out of their cell, which
+/// is not the tracked boundary's convention on interfaces.
+pub fn adapted_boundary<const D: usize>(
+    mesh: &Mesh<D>,
+    ids: &VertexIds,
+    old: &Surface<D>,
+    old_ids: &[u64],
+) -> Result<(Surface<D>, Vec<u32>)>
+where
+    Dim<D>: Dimension<D>,
+{
+    let (s, vertex_of) = mesh_boundary(mesh)?;
+    let id_of = |p: u32| ids.id[vertex_of[p as usize] as usize];
+    let mut known: HashMap<Vec<u64>, Vec<u64>> = HashMap::new();
+    for f in old.facets.chunks_exact(D) {
+        let o: Vec<u64> = f.iter().map(|&p| old_ids[p as usize]).collect();
+        let mut key = o.clone();
+        key.sort_unstable();
+        known.insert(key, o);
+    }
+    let facets: Vec<&[u32]> = s.facets.chunks_exact(D).collect();
+    // Per facet: kept as the mesh gives it (true) or flipped (false), once known.
+    let mut keep: Vec<Option<bool>> = facets
+        .iter()
+        .map(|f| {
+            let n: Vec<u64> = f.iter().map(|&p| id_of(p)).collect();
+            let mut key = n.clone();
+            key.sort_unstable();
+            known.get(&key).map(|o| odd(&n) == odd(o))
+        })
+        .collect();
+    // Facets around every ridge, with the ridge's induced orientation.
+    let mut around: HashMap<Vec<u32>, Vec<(usize, bool)>> = HashMap::new();
+    for (fi, f) in facets.iter().enumerate() {
+        for k in 0..D {
+            let mut r: Vec<u32> = f
+                .iter()
+                .enumerate()
+                .filter(|e| e.0 != k)
+                .map(|e| *e.1)
+                .collect();
+            let sign = (k % 2 == 0) != odd(&r);
+            r.sort_unstable();
+            around.entry(r).or_default().push((fi, sign));
+        }
+    }
+    let mut queue: Vec<usize> = (0..facets.len()).filter(|&f| keep[f].is_some()).collect();
+    while let Some(fi) = queue.pop() {
+        let Some(kf) = keep[fi] else { continue };
+        for k in 0..D {
+            let mut r: Vec<u32> = (facets[fi].iter().enumerate())
+                .filter(|e| e.0 != k)
+                .map(|e| *e.1)
+                .collect();
+            let sign = ((k % 2 == 0) != odd(&r)) == kf;
+            r.sort_unstable();
+            let Some(list) = around.get(&r).filter(|l| l.len() == 2) else {
+                continue;
+            };
+            for &(g, sg) in list.iter().filter(|(g, _)| *g != fi) {
+                if keep[g].is_none() {
+                    // Consistent neighbours induce opposite orientations on their ridge.
+                    keep[g] = Some(sg != sign);
+                    queue.push(g);
+                }
+            }
+        }
+    }
+    let mut out = s.facets.clone();
+    for (f, k) in out.chunks_exact_mut(D).zip(&keep) {
+        if *k == Some(false) {
+            f.swap(0, 1);
+        }
+    }
+    Ok((
+        Surface {
+            points: s.points,
+            facets: out,
+        },
+        vertex_of,
+    ))
+}
+
+/// Whether the sequence of distinct values `v` is an odd permutation of its sorted order.
+fn odd<T: PartialOrd>(v: &[T]) -> bool {
+    let mut n = 0;
+    for i in 0..v.len() {
+        n += v[i + 1..].iter().filter(|w| **w < v[i]).count();
+    }
+    n % 2 == 1
 }

@@ -64,7 +64,7 @@ pub use tsv::{read_tsv, write_tsv, Table};
 pub use volume::{natural_cmp, read_volume, write_mask, write_volume, VolumeReadOptions};
 pub use vti::{read_vti, write_vti, write_vti_arrays, VtiArray};
 pub use vtp::{read_vtp, write_vtp};
-pub use vtu::{read_vtu, write_vtu, write_vtu_with, VtuOptions};
+pub use vtu::{read_float_array, read_int_array, read_vtu, write_vtu, write_vtu_with, VtuOptions};
 
 use crate::geometry::{Dim, Dimension, Mesh, Surface};
 use crate::{Error, Result};
@@ -107,6 +107,10 @@ pub struct Fields {
     pub point_int: Vec<(String, Vec<i32>, usize)>,
     /// Integer cell arrays (written as `Int32`): name, values (flat), components per cell.
     pub cell_int: Vec<(String, Vec<i32>, usize)>,
+    /// 64-bit integer point arrays (written as `Int64`: persistent ids).
+    pub point_i64: Vec<(String, Vec<i64>, usize)>,
+    /// Integer field data (one `Int64` value each, next to `TimeValue`).
+    pub field_int: Vec<(String, i64)>,
     /// The `TimeValue` field array, if the file is one step of a series.
     pub time: Option<f64>,
 }
@@ -133,6 +137,18 @@ impl Fields {
     /// Adds an integer cell array (labels, flags) with `ncomp` components per cell.
     pub fn cell_int(mut self, name: &str, values: Vec<i32>, ncomp: usize) -> Self {
         self.cell_int.push((name.to_string(), values, ncomp));
+        self
+    }
+
+    /// Adds a 64-bit integer point array (persistent ids) with `ncomp` components per point.
+    pub fn point_i64(mut self, name: &str, values: Vec<i64>, ncomp: usize) -> Self {
+        self.point_i64.push((name.to_string(), values, ncomp));
+        self
+    }
+
+    /// Adds an integer to the field data (the mesh generation, say).
+    pub fn field_int(mut self, name: &str, value: i64) -> Self {
+        self.field_int.push((name.to_string(), value));
         self
     }
 

@@ -61,6 +61,10 @@ pub struct TimeRow {
     pub carried_max_residual_voxels: Option<f64>,
     /// How much less even the carried spacing became.
     pub carried_spacing_ratio: Option<f64>,
+    /// The boundary adaptation after the warp to this time: splits and collapses (none when
+    /// it changed nothing).
+    #[serde(default)]
+    pub adapted: Option<[usize; 2]>,
     /// Accepted FEMWARP steps to this time.
     pub steps: usize,
     /// Area or volume of the mesh.
@@ -372,10 +376,13 @@ fn times_table(md: &mut String, rec: &Record) {
          steps | distance to truth: mean / Hausdorff, mm (pixels) |\n|---|---|---|---|---|---|---|---|---|"
     );
     for r in &rec.times {
-        let carried = match (r.carried_max_residual_voxels, r.carried_spacing_ratio) {
+        let mut carried = match (r.carried_max_residual_voxels, r.carried_spacing_ratio) {
             (Some(a), Some(b)) => format!("{a:.4} / {b:.3}"),
             _ => "-".into(),
         };
+        if let Some([s, c]) = r.adapted {
+            carried += &format!("; adapted: {s} splits, {c} collapses");
+        }
         let truth = match r.truth {
             Some(t) => format!(
                 "{:.3} / {:.3} ({:.2} / {:.2})",

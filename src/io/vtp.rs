@@ -2,8 +2,8 @@
 
 use super::grid::{build_surface, SurfaceKind};
 use super::vtu::{
-    check_fields, header, read_xml, take_points, write_array, write_fields, write_int_fields,
-    write_points, write_time, VtuOptions,
+    check_fields, header, read_xml, take_points, write_array, write_fields, write_i64_fields,
+    write_int_fields, write_points, write_time, VtuOptions,
 };
 use super::{write_atomic, AnySurface, Fields};
 use crate::geometry::{Dim, Dimension, Surface};
@@ -11,7 +11,8 @@ use crate::{Error, Result};
 use std::path::Path;
 
 /// Writes a surface as VTP: segments as 2-point `Lines` in 2D (z = 0), triangles as `Polys` in
-/// 3D, with the extra `fields` (point arrays per surface point, cell arrays per facet).
+/// 3D, with the extra `fields` (point arrays per surface point, cell arrays per facet, and the
+/// field data: `TimeValue` and the integers of [`Fields::field_int`]).
 pub fn write_vtp<const D: usize>(path: &Path, surface: &Surface<D>, fields: &Fields) -> Result<()>
 where
     Dim<D>: Dimension<D>,
@@ -36,6 +37,7 @@ where
         writeln!(w, "      <PointData>")?;
         write_fields(w, &fields.point, &opts)?;
         write_int_fields(w, &fields.point_int, &opts)?;
+        write_i64_fields(w, &fields.point_i64, &opts)?;
         writeln!(w, "      </PointData>")?;
         writeln!(w, "      <CellData>")?;
         write_fields(w, &fields.cell, &opts)?;
@@ -142,5 +144,35 @@ mod tests {
             panic!("3D expected")
         };
         assert_eq!(r, tet);
+    }
+
+    #[test]
+    fn ids_parents_and_generation_are_read_back_exactly() {
+        let dir = tempfile::tempdir().unwrap();
+        let sq = Surface::<2>::from_loops(&[vec![
+            Point::<2>::new(0.0, 0.0),
+            Point::<2>::new(1.0, 0.0),
+            Point::<2>::new(1.0, 1.0),
+        ]])
+        .unwrap();
+        let f = dir.path().join("ids.vtp");
+        let big = (1i64 << 53) + 1;
+        let fields = Fields::default()
+            .point_i64("vertex_id", vec![7, big, -1], 1)
+            .point_i64("parent_ids", vec![-1, -1, 3, 4, -1, -1], 2)
+            .field_int("generation", 2)
+            .at_time(1.5);
+        write_vtp(&f, &sq, &fields).unwrap();
+        let read = |section, name| super::super::read_int_array(&f, section, name).unwrap();
+        assert_eq!(read("PointData", "vertex_id"), Some((vec![7, big, -1], 1)));
+        let parents = read("PointData", "parent_ids");
+        assert_eq!(parents, Some((vec![-1, -1, 3, 4, -1, -1], 2)));
+        assert_eq!(read("FieldData", "generation"), Some((vec![2], 1)));
+        assert_eq!(read("PointData", "absent"), None);
+        let time = super::super::read_float_array(&f, "FieldData", "TimeValue").unwrap();
+        assert_eq!(time, Some((vec![1.5], 1)));
+        // One tuple too few is refused before writing.
+        let short = Fields::default().point_i64("vertex_id", vec![1, 2], 1);
+        assert!(write_vtp(&dir.path().join("short.vtp"), &sq, &short).is_err());
     }
 }

@@ -59,13 +59,15 @@ pub(crate) fn field_lengths(
         ("point", &fields.point_int, np),
         ("cell", &fields.cell_int, nc),
     ];
+    let wide = (fields.point_i64.iter()).map(|(a, v, c)| ("point", a, v.len(), *c, np));
     let lists = floats
         .iter()
         .flat_map(|(k, l, n)| l.iter().map(move |(a, v, c)| (*k, a, v.len(), *c, *n)))
         .chain(
             ints.iter()
                 .flat_map(|(k, l, n)| l.iter().map(move |(a, v, c)| (*k, a, v.len(), *c, *n))),
-        );
+        )
+        .chain(wide);
     for (kind, name, len, ncomp, n) in lists {
         {
             if ncomp == 0 || len != n * ncomp {
@@ -103,18 +105,24 @@ pub(crate) fn header(kind: &str, opts: &VtuOptions) -> String {
     )
 }
 
-/// The `FieldData` block with `TimeValue`, if the fields carry a time.
+/// The `FieldData` block with `TimeValue`, if the fields carry a time, and the integer field
+/// data (the mesh `generation`), one tuple each.
 pub(crate) fn write_time(
     w: &mut dyn Write,
     fields: &Fields,
     opts: &VtuOptions,
 ) -> std::io::Result<()> {
-    if let Some(t) = fields.time {
-        writeln!(w, "    <FieldData>")?;
-        write_array(w, "TimeValue", "Float64", 1, &t.to_le_bytes(), opts)?;
-        writeln!(w, "    </FieldData>")?;
+    if fields.time.is_none() && fields.field_int.is_empty() {
+        return Ok(());
     }
-    Ok(())
+    writeln!(w, "    <FieldData>")?;
+    if let Some(t) = fields.time {
+        write_array(w, "TimeValue", "Float64", 1, &t.to_le_bytes(), opts)?;
+    }
+    for (name, v) in &fields.field_int {
+        write_array_of(w, name, "Int64", [1, 1], &v.to_le_bytes(), opts)?;
+    }
+    writeln!(w, "    </FieldData>")
 }
 
 fn write_vtu_to<const D: usize>(
@@ -144,6 +152,7 @@ where
     write_array(w, "boundary_id", "Int32", 1, &bid, opts)?;
     write_fields(w, &fields.point, opts)?;
     write_int_fields(w, &fields.point_int, opts)?;
+    write_i64_fields(w, &fields.point_i64, opts)?;
     writeln!(w, "      </PointData>")?;
     writeln!(w, "      <CellData>")?;
     let reg: Vec<u8> = mesh.regions.iter().flat_map(|r| r.to_le_bytes()).collect();
@@ -203,7 +212,7 @@ pub(crate) fn write_fields(
     Ok(())
 }
 
-/// Extra integer arrays as Int32.
+/// Extra integer arrays as Int32, then the 64-bit ones (`fields.point_i64`) as Int64.
 pub(crate) fn write_int_fields(
     w: &mut dyn Write,
     list: &[(String, Vec<i32>, usize)],
@@ -212,6 +221,19 @@ pub(crate) fn write_int_fields(
     for (name, v, ncomp) in list {
         let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
         write_array(w, name, "Int32", *ncomp, &bytes, opts)?;
+    }
+    Ok(())
+}
+
+/// Extra 64-bit integer arrays as Int64.
+pub(crate) fn write_i64_fields(
+    w: &mut dyn Write,
+    list: &[(String, Vec<i64>, usize)],
+    opts: &VtuOptions,
+) -> std::io::Result<()> {
+    for (name, v, ncomp) in list {
+        let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
+        write_array(w, name, "Int64", *ncomp, &bytes, opts)?;
     }
     Ok(())
 }
@@ -230,10 +252,24 @@ pub(crate) fn write_array(
     bytes: &[u8],
     opts: &VtuOptions,
 ) -> std::io::Result<()> {
-    let tuples = if name == "TimeValue" {
-        " NumberOfTuples=\"1\""
+    let tuples = usize::from(name == "TimeValue");
+    write_array_of(w, name, ty, [ncomp, tuples], bytes, opts)
+}
+
+/// [`write_array`] with `[components, tuples]`; a `NumberOfTuples` attribute (field data)
+/// when `tuples > 0`.
+fn write_array_of(
+    w: &mut dyn Write,
+    name: &str,
+    ty: &str,
+    [ncomp, tuples]: [usize; 2],
+    bytes: &[u8],
+    opts: &VtuOptions,
+) -> std::io::Result<()> {
+    let tuples = if tuples > 0 {
+        format!(" NumberOfTuples=\"{tuples}\"")
     } else {
-        ""
+        String::new()
     };
     writeln!(
         w,
@@ -291,6 +327,33 @@ fn encode_base64(raw: &[u8]) -> Vec<u8> {
 pub(crate) fn read_xml(path: &Path) -> Result<XmlFile> {
     let bytes = super::input::read_input(path)?;
     xml::parse(&bytes).map_err(|m| Error::bad_file(path, m))
+}
+
+/// The integer array `name` of `section` (`PointData`, `CellData` or `FieldData`) of a VTK
+/// XML file (`.vtu`, `.vtp`), with its components per tuple; none when the file has no such
+/// array. Refused (bad input, naming the file) when the array holds a non-integer.
+pub fn read_int_array(path: &Path, section: &str, name: &str) -> Result<Option<(Vec<i64>, usize)>> {
+    let mut file = read_xml(path)?;
+    let Some(a) = file.take(section, Some(name)) else {
+        return Ok(None);
+    };
+    let v = a
+        .values
+        .into_i64(name)
+        .map_err(|m| Error::bad_file(path, m))?;
+    Ok(Some((v, a.ncomp)))
+}
+
+/// [`read_int_array`] for any array as floats.
+pub fn read_float_array(
+    path: &Path,
+    section: &str,
+    name: &str,
+) -> Result<Option<(Vec<f64>, usize)>> {
+    let mut file = read_xml(path)?;
+    Ok(file
+        .take(section, Some(name))
+        .map(|a| (a.values.into_f64(), a.ncomp)))
 }
 
 /// Reads a VTU file: points, triangles or tetrahedra, the `boundary_id` (or `fixed`) point

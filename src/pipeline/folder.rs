@@ -4,7 +4,8 @@
 //! `series.pvd` (improved steps, real times), `deformed.pvd` (FEMWARP alone), `times.pvd` (the
 //! step files of the scan times, no copies), `steps/*.vtu` (zlib-compressed), `scans.pvd` with
 //! `scans/scan_T.vti` (image, masks, level sets) and their NIfTI copies `scans/*_T.nii.gz`
-//! (RAS+), `boundary.pvd` with `boundary_T.vtp` (movement and signed normal displacement),
+//! (RAS+), `boundary.pvd` with `boundary_T.vtp` (movement, signed normal displacement,
+//! displacement since the first scan, persistent `vertex_id` and `parent_ids`),
 //! `volumes.csv`, `quality.csv`, `quality.json`, `report.md`, `log.txt` and `figures/*.png`;
 //! after every complete time a checkpoint `resume/time_T.toml`, from which `--resume`
 //! continues an interrupted run (see [`super::resume`]).
@@ -19,6 +20,7 @@ use super::measures::{signed_normal_displacement, ventricle_measures};
 use super::resume::{self, FolderState, Lists, Saved, StopAfter};
 use super::sink::{Checkpoint, Reached, Restart, Sink, Start, Step};
 use super::{Scan, Segmented, TrackError};
+use crate::adapt::boundary::VertexIds;
 use crate::geometry::{Dim, Dimension, Mesh, Point, Surface};
 use crate::image::{mask_measure, Volume};
 use crate::io::record::{write_record, InputChecksum, Provenance, Record, VolumeRow};
@@ -165,14 +167,16 @@ impl OutputFolder {
         mesh: &Mesh<D>,
         initial: &[Point<D>],
         time: f64,
+        (ids, generation): (&VertexIds, usize),
     ) -> Result<()>
     where
         Dim<D>: Dimension<D>,
     {
+        let fields = step_fields(mesh, initial, time);
         io::write_vtu(
             &self.out.join(name),
             mesh,
-            &step_fields(mesh, initial, time),
+            &with_ids(fields, ids, 0..mesh.n_points(), generation),
         )
     }
 
@@ -348,12 +352,14 @@ where
 
     fn initial(&mut self, s: &Start<'_, D>) -> Result<()> {
         let name = "steps/step_0000.vtu".to_string();
-        self.write_mesh(&name, s.mesh, &s.mesh.points, s.time)?;
+        self.write_mesh(&name, s.mesh, &s.mesh.points, s.time, (s.ids, 0))?;
         self.lists.series.push((s.time, name.clone()));
         self.lists.deformed.push((s.time, name.clone()));
         self.lists.at_times.push((s.time, name));
         let zeros = vec![0.0; s.boundary.points.len()];
-        let fields = boundary_fields(&zeros, &zeros, &zeros);
+        let still = vec![0.0; 3 * s.boundary.points.len()];
+        let fields = boundary_fields(&zeros, &zeros, &zeros, still);
+        let fields = with_ids(fields, s.ids, s.vertex_of.iter().map(|&v| v as usize), 0);
         self.write_boundary(0, s.time, s.boundary, fields)?;
         self.first = Some(Box::new(s.boundary.clone()));
         self.add_volumes(0, s.time, s.boundary)?;
@@ -367,8 +373,9 @@ where
         let g = s.number;
         let raw_name = format!("steps/deformed_{g:04}.vtu");
         let name = format!("steps/step_{g:04}.vtu");
-        self.write_mesh(&raw_name, s.deformed, s.initial_points, s.time)?;
-        self.write_mesh(&name, s.improved, s.initial_points, s.time)?;
+        let tags = (s.ids, s.generation);
+        self.write_mesh(&raw_name, s.deformed, s.initial_points, s.time, tags)?;
+        self.write_mesh(&name, s.improved, s.initial_points, s.time, tags)?;
         self.lists.deformed.push((s.time, raw_name));
         self.lists.series.push((s.time, name));
         self.write_series()?;
@@ -392,7 +399,8 @@ where
             Some((_, name)) => self.lists.at_times.push((r.time, name)),
             _ => {
                 let name = format!("steps/time_{t:03}.vtu");
-                self.write_mesh(&name, r.mesh, r.initial_points, r.time)?;
+                let tags = (r.ids, r.generation);
+                self.write_mesh(&name, r.mesh, r.initial_points, r.time, tags)?;
                 self.lists.at_times.push((r.time, name));
             }
         }
@@ -402,7 +410,11 @@ where
             .first_boundary::<D>()
             .and_then(|f| signed_normal_displacement(f, r.boundary))
             .unwrap_or_else(|| vec![0.0; r.boundary.points.len()]);
-        let fields = boundary_fields(r.movement, &signed, &first);
+        let since = (r.boundary.points.iter().zip(r.vertex_of))
+            .map(|(p, &v)| p - r.initial_points[v as usize]);
+        let fields = boundary_fields(r.movement, &signed, &first, xyz(since));
+        let on = r.vertex_of.iter().map(|&v| v as usize);
+        let fields = with_ids(fields, r.ids, on, r.generation);
         self.write_boundary(t, r.time, r.boundary, fields)?;
         self.add_volumes(t, r.time, r.boundary)?;
         <Dim<D> as Figures<D>>::movement(
@@ -469,15 +481,38 @@ fn remove_checkpoints(out: &Path, times: usize) -> Result<()> {
     Ok(())
 }
 
-/// The point arrays of a boundary file: the distance each vertex moved since the previous time
-/// and its signed normal displacement (outward positive) since the previous and the first
-/// time. (A persistent vertex id and the mesh generation, once the tracking gives them, go
-/// here as integer point arrays and field data.)
-fn boundary_fields(movement: &[f64], signed: &[f64], since_first: &[f64]) -> Fields {
+/// The point arrays of a boundary file: the distance each vertex moved since the previous time,
+/// its signed normal displacement (outward positive) since the previous and the first time,
+/// and its displacement since the first scan (`xyz`, three components; for an inserted vertex
+/// from its position interpolated between its parents').
+fn boundary_fields(movement: &[f64], signed: &[f64], since_first: &[f64], xyz: Vec<f64>) -> Fields {
     Fields::default()
         .point("movement", movement.to_vec(), 1)
         .point("normal_displacement", signed.to_vec(), 1)
         .point("normal_displacement_since_first", since_first.to_vec(), 1)
+        .point("displacement_since_first", xyz, 3)
+}
+
+/// `fields` with the persistent `vertex_id` (-1 off the boundary) and `parent_ids` (-1, -1 for
+/// a vertex that was not inserted) of the mesh vertices `vertices` (the file's points, in
+/// order), and the mesh `generation` as field data.
+fn with_ids(
+    fields: Fields,
+    ids: &VertexIds,
+    vertices: impl Iterator<Item = usize>,
+    generation: usize,
+) -> Fields {
+    let (id, parents) = ids.arrays(vertices);
+    fields
+        .point_i64("vertex_id", id, 1)
+        .point_i64("parent_ids", parents, 2)
+        .field_int("generation", generation as i64)
+}
+
+/// Vectors as three components each (z = 0 in 2D).
+fn xyz<const D: usize>(v: impl Iterator<Item = Point<D>>) -> Vec<f64> {
+    v.flat_map(|p| (0..3).map(move |c| if c < D { p[c] } else { 0.0 }))
+        .collect()
 }
 
 /// The image, masks and level sets of one time as `.vti`.

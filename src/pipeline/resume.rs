@@ -1,6 +1,6 @@
 //! Resuming an interrupted run (`ventrack run --resume`). After every complete time the output
 //! folder writes a checkpoint, `resume/time_T.toml`: the mesh, its first-scan positions, the
-//! tracked boundary and the generation (exactly, as little-endian bytes in base64), the record
+//! tracked boundary, the generation and the persistent vertex ids with their parents (exactly, as little-endian bytes in base64), the record
 //! so far, the folder's file lists and volume rows, the length of `log.txt`, and the run's
 //! version, resolved settings and input checksums.
 //!
@@ -19,6 +19,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use super::sink::{Checkpoint, Restart};
+use crate::adapt::boundary::{VertexIds, NO_ID};
 use crate::geometry::{Mesh, Point, Surface};
 use crate::io::record::{InputChecksum, Provenance, Record, VolumeRow};
 use crate::{Error, Result};
@@ -27,7 +28,7 @@ use crate::{Error, Result};
 pub const DIR: &str = "resume";
 
 /// The version of the checkpoint format.
-const FORMAT: u32 = 1;
+const FORMAT: u32 = 2;
 
 /// Test-only: where a run stops as if interrupted (SIGINT), so that an interruption and its
 /// resume are testable without timing (`ventrack run --stop-after step:N|time:N`, a hidden
@@ -101,6 +102,10 @@ pub struct Saved {
     pub manifest_lines: usize,
     generation: usize,
     steps: usize,
+    /// The next free vertex id.
+    next_id: u64,
+    /// The generation's first boundary edge range.
+    edge_range: [f64; 2],
     /// The file lists.
     pub lists: Lists,
     /// The volume rows so far.
@@ -110,7 +115,8 @@ pub struct Saved {
     pub record: Record,
 }
 
-/// The mesh state, as base64 of little-endian bytes (f64 points, u32 indices, i32 regions).
+/// The mesh state, as base64 of little-endian bytes (f64 points, u32 indices, i32 regions, u64
+/// vertex ids, and the inserted vertices' parents as u64 triples: id, parent, parent).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 struct Arrays {
     points: String,
@@ -121,6 +127,8 @@ struct Arrays {
     boundary_points: String,
     facets: String,
     vertex_of: String,
+    vertex_id: String,
+    parents: String,
 }
 
 /// The name of the checkpoint of time `t`, relative to the run's folder.
@@ -162,6 +170,8 @@ impl Saved {
             manifest_lines: f.manifest_lines,
             generation: c.generation,
             steps: c.steps,
+            next_id: c.ids.next,
+            edge_range: c.edge_range,
             lists: f.lists.clone(),
             volumes: f.volumes.to_vec(),
             arrays: Arrays {
@@ -173,6 +183,10 @@ impl Saved {
                 boundary_points: points_b64(&c.boundary.points),
                 facets: b64(c.boundary.facets.iter().flat_map(|v| v.to_le_bytes())),
                 vertex_of: b64(c.vertex_of.iter().flat_map(|v| v.to_le_bytes())),
+                vertex_id: b64(c.ids.id.iter().flat_map(|v| v.to_le_bytes())),
+                parents: b64((c.ids.parents.iter())
+                    .flat_map(|(id, [a, b])| [*id, *a, *b])
+                    .flat_map(u64::to_le_bytes)),
             },
             record: c.record.clone(),
         })
@@ -216,7 +230,9 @@ impl Saved {
         let boundary = points_of::<D>(file, "boundary_points", &a.boundary_points)?;
         let facets = u32s(file, "facets", &a.facets, D, boundary.len() as u64)?;
         let vertex_of = u32s(file, "vertex_of", &a.vertex_of, 1, n)?;
+        let ids = self.vertex_ids(file)?;
         let lengths = [
+            ("vertex_id", ids.id.len(), points.len()),
             ("regions", regions.len(), n_cells),
             ("boundary_id", boundary_id.len(), points.len()),
             ("initial_points", initial_points.len(), points.len()),
@@ -244,8 +260,27 @@ impl Saved {
             vertex_of,
             generation: self.generation,
             steps: self.steps,
+            ids,
+            edge_range: self.edge_range,
             record: self.record.clone(),
         })
+    }
+
+    /// The persistent vertex ids and parents, every id below the next free one.
+    fn vertex_ids(&self, file: &Path) -> Result<VertexIds> {
+        let a = &self.arrays;
+        let id = u64s(file, "vertex_id", &a.vertex_id, 1)?;
+        let triples = u64s(file, "parents", &a.parents, 3)?;
+        let next = self.next_id;
+        let above = |i: &u64| *i != NO_ID && *i >= next;
+        if let Some(i) = id.iter().chain(&triples).find(|i| above(i)) {
+            let msg = format!("a vertex id {i} at or above the next free id {next}");
+            return Err(bad(file, &msg));
+        }
+        let parents = (triples.chunks_exact(3))
+            .map(|t| (t[0], [t[1], t[2]]))
+            .collect();
+        Ok(VertexIds { id, parents, next })
     }
 }
 
@@ -464,6 +499,19 @@ fn u32s(file: &Path, what: &str, s: &str, group: usize, bound: u64) -> Result<Ve
             Err(bad(file, &msg))
         }
     }
+}
+
+/// 64-bit values of field `what` in groups of `group`.
+fn u64s(file: &Path, what: &str, s: &str, group: usize) -> Result<Vec<u64>> {
+    let bytes = bytes_of(file, what, s, 8 * group)?;
+    Ok(bytes
+        .chunks_exact(8)
+        .map(|b| {
+            let mut w = [0u8; 8];
+            w.copy_from_slice(b);
+            u64::from_le_bytes(w)
+        })
+        .collect())
 }
 
 fn i32s(file: &Path, what: &str, s: &str) -> Result<Vec<i32>> {

@@ -7,6 +7,7 @@
 //! resumed.
 
 use super::{Scan, Segmented};
+use crate::adapt::boundary::VertexIds;
 use crate::geometry::{Mesh, Point, Surface};
 use crate::io::record::Record;
 use crate::Result;
@@ -19,6 +20,10 @@ pub struct Start<'a, const D: usize> {
     pub mesh: &'a Mesh<D>,
     /// Its tracked boundary.
     pub boundary: &'a Surface<D>,
+    /// The mesh vertex of every boundary point.
+    pub vertex_of: &'a [u32],
+    /// The persistent id of every mesh vertex.
+    pub ids: &'a VertexIds,
 }
 
 /// One accepted FEMWARP step.
@@ -35,6 +40,8 @@ pub struct Step<'a, const D: usize> {
     pub initial_points: &'a [Point<D>],
     /// The mesh generation (0 for the initial mesh, one more at every remesh).
     pub generation: usize,
+    /// The persistent id of every mesh vertex (both meshes have the same vertices).
+    pub ids: &'a VertexIds,
 }
 
 /// A later scan time reached.
@@ -56,6 +63,10 @@ pub struct Reached<'a, const D: usize> {
     pub movement: &'a [f64],
     /// The mesh generation (0 for the initial mesh, one more at every remesh).
     pub generation: usize,
+    /// The mesh vertex of every boundary point.
+    pub vertex_of: &'a [u32],
+    /// The persistent id of every mesh vertex.
+    pub ids: &'a VertexIds,
 }
 
 /// The state of a run after a complete time (its files written and its record made): what
@@ -75,6 +86,11 @@ pub struct Checkpoint<'a, const D: usize> {
     pub generation: usize,
     /// Accepted steps so far over the run.
     pub steps: usize,
+    /// The persistent id of every mesh vertex.
+    pub ids: &'a VertexIds,
+    /// The shortest and longest boundary edge of this generation's first mesh (what the
+    /// boundary adaptation keeps the edges within, with the spacing bounds).
+    pub edge_range: [f64; 2],
     /// The record so far.
     pub record: &'a Record,
 }
@@ -96,6 +112,10 @@ pub struct Restart<const D: usize> {
     pub generation: usize,
     /// Accepted steps so far over the run.
     pub steps: usize,
+    /// The persistent id of every mesh vertex.
+    pub ids: VertexIds,
+    /// See [`Checkpoint::edge_range`].
+    pub edge_range: [f64; 2],
     /// The record so far.
     pub record: Record,
 }

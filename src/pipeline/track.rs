@@ -9,6 +9,15 @@
 //! as fold-over) the domain is remeshed from the current time's level set by the same mesher
 //! and what is tracked is transferred ([`crate::adapt::remesh`]); the run goes on with the
 //! next mesh generation.
+//!
+//! After the warp to a time, the boundary is adapted ([`crate::adapt::boundary`]) where its
+//! edges left the spacing bounds: split and collapsed on the boundary and its cells, new
+//! points put on this time's front. The adaptation comes after the warp, not before, because
+//! only then is the mesh on the front where the new points go, and the next carry starts from
+//! the evened boundary; an adapted mesh is one more step at the same time. Every boundary
+//! vertex keeps a persistent id over the run ([`VertexIds`]): a kept vertex keeps its id, an
+//! inserted one gets the next free id and its two parents, and a remeshed domain's vertices
+//! get new ids from the next free one.
 
 use std::cell::RefCell;
 
@@ -18,6 +27,7 @@ use super::scan::{level_set_measure, segment_all};
 use super::sink::{Checkpoint, Reached, Restart, Sink, Start, Step};
 use super::truth::truth_distance;
 use super::{Scan, Segmented, TrackConfig, TrackError};
+use crate::adapt::boundary::{self as adapt, AdaptParams, AdaptReport, VertexIds};
 use crate::adapt::remesh::{self, Tracked};
 use crate::boundary::{self, BoundaryError, Carried, CarryParams};
 use crate::geometry::{Dim, Dimension, Mesh, Point, Surface};
@@ -40,6 +50,9 @@ pub struct Tracking<const D: usize> {
     pub boundaries: Vec<Surface<D>>,
     /// The mesh generation at each scan time (one more after every remesh).
     pub generations: Vec<usize>,
+    /// The persistent id of every point of the tracked boundary at each scan time: a vertex
+    /// has the same id at every time it exists.
+    pub vertex_ids: Vec<Vec<u64>>,
     /// The times, the steps and their quality.
     pub record: Record,
 }
@@ -78,6 +91,7 @@ where
         meshes: Vec::new(),
         boundaries: Vec::new(),
         generations: Vec::new(),
+        vertex_ids: Vec::new(),
         identities: identities(&segmented, conn),
     };
     // A scan that could not be segmented ends the run after the times before it.
@@ -94,6 +108,7 @@ where
         meshes: run.meshes,
         boundaries: run.boundaries,
         generations: run.generations,
+        vertex_ids: run.vertex_ids,
         record: run.record,
     })
 }
@@ -147,6 +162,7 @@ struct Run<'a, const D: usize> {
     meshes: Vec<Mesh<D>>,
     boundaries: Vec<Surface<D>>,
     generations: Vec<usize>,
+    vertex_ids: Vec<Vec<u64>>,
     /// The ventricle components of every segmented time, with their ids.
     identities: Vec<Identity>,
 }
@@ -164,6 +180,19 @@ struct Current<const D: usize> {
     initial_points: Vec<Point<D>>,
     boundary: Surface<D>,
     steps: usize,
+    /// The persistent id of every mesh vertex.
+    ids: VertexIds,
+    /// The shortest and longest boundary edge of this generation's first mesh.
+    edge_range: [f64; 2],
+}
+
+impl<const D: usize> Current<D> {
+    /// The id of every boundary point.
+    fn boundary_ids(&self) -> Vec<u64> {
+        (self.vertex_of.iter())
+            .map(|&v| self.ids.id[v as usize])
+            .collect()
+    }
 }
 
 impl<const D: usize> Run<'_, D>
@@ -205,6 +234,9 @@ where
             self.meshes.push(r.mesh.clone());
             self.boundaries.push(r.boundary.clone());
             self.generations.push(r.generation);
+            let ids = r.vertex_of.iter().map(|&v| r.ids.id.get(v as usize));
+            self.vertex_ids
+                .push(ids.map(|i| i.copied().unwrap_or(adapt::NO_ID)).collect());
             now = Some(r);
         }
         let Some(r) = now else { return Ok(None) };
@@ -226,6 +258,8 @@ where
         now.initial_points = r.initial_points;
         now.generation = r.generation;
         now.steps = r.steps;
+        now.ids = r.ids;
+        now.edge_range = r.edge_range;
         Ok(Some(now))
     }
 
@@ -239,6 +273,8 @@ where
             vertex_of: &now.vertex_of,
             generation: now.generation,
             steps: now.steps,
+            ids: &now.ids,
+            edge_range: now.edge_range,
             record: &self.record,
         })
     }
@@ -257,6 +293,8 @@ where
             time: scan.time,
             mesh: &now.mesh,
             boundary: &now.boundary,
+            vertex_of: &now.vertex_of,
+            ids: &now.ids,
         })?;
         let truth = match &scan.truth {
             Some(m) => truth_distance(&now.boundary, t0, m)?,
@@ -270,6 +308,7 @@ where
         self.meshes.push(now.mesh.clone());
         self.boundaries.push(now.boundary.clone());
         self.generations.push(0);
+        self.vertex_ids.push(now.boundary_ids());
         sink.record(&self.record)?;
         self.checkpoint(0, &now, sink)?;
         Ok(now)
@@ -314,14 +353,113 @@ where
         now.steps += n_rows;
         result.map_err(|e| failed_at(e, t, &self.scans[t].name))?;
         let previous = std::mem::replace(&mut now.boundary, c.surface);
+        let (previous, adapted) = self
+            .adapt(t, now, previous, sink)
+            .map_err(|e| at_time(e, t, &self.scans[t].name))?;
+        let movement = match adapted {
+            Some(_) => distances(&previous, &now.boundary),
+            None => c.movement,
+        };
         let reached = Arrival {
             previous: &previous,
-            movement: &c.movement,
+            movement: &movement,
             carried: Some((c.max_residual, c.spacing_ratio)),
-            steps: n_rows,
+            adapted: adapted.as_ref().map(|a| [a.splits, a.collapses]),
+            steps: n_rows + usize::from(adapted.is_some()),
             deformed: last_deformed,
         };
         self.arrive(t, now, reached, sink)
+    }
+
+    /// Adapts the boundary of the mesh that reached time `t` (on this time's front) where its
+    /// edges left the spacing bounds (widened to the generation's first boundary, so that a
+    /// boundary that did not move is left alone). An adapted mesh is improved and handed over
+    /// as one more step at this time, and `now` follows it (boundary, ids, first-scan
+    /// positions). Returns the previous time's boundary point for point with the new boundary
+    /// (inserted points between their parents'), and what the adaptation did, if anything.
+    fn adapt(
+        &mut self,
+        t: usize,
+        now: &mut Current<D>,
+        previous: Surface<D>,
+        sink: &mut dyn Sink<D>,
+    ) -> Result<(Surface<D>, Option<AdaptReport>)> {
+        let (scan, d) = (&self.scans[t], &self.segmented[t]);
+        let params = self.adapt_params(now, d);
+        let mut before = now.mesh.points.clone();
+        for (&v, p) in now.vertex_of.iter().zip(&previous.points) {
+            before[v as usize] = *p;
+        }
+        let old_ids = now.boundary_ids();
+        let mut mesh = now.mesh.clone();
+        let mut ids = now.ids.clone();
+        let mut initial = now.initial_points.clone();
+        let tracked = &mut [&mut initial, &mut before];
+        let report = adapt::adapt_on_front(&mut mesh, &mut ids, tracked, &d.domain, &params)?;
+        if report.splits + report.collapses == 0 {
+            return Ok((previous, None));
+        }
+        let raw = mesh.clone();
+        let improved = self.config.improve.improver().improve(&mut mesh)?;
+        let (surface, vertex_of) = adapt::adapted_boundary(&mesh, &ids, &now.boundary, &old_ids)?;
+        let prev = Surface {
+            points: vertex_of.iter().map(|&v| before[v as usize]).collect(),
+            facets: surface.facets.clone(),
+        };
+        let init = InitialMesh {
+            mesh,
+            surface,
+            vertex_of,
+            note: String::new(),
+        };
+        let next = Current {
+            initial_points: initial,
+            generation: now.generation,
+            steps: now.steps + 1,
+            ids,
+            edge_range: now.edge_range,
+            ..current(init)?
+        };
+        sink.note(&format!(
+            "time {t}: boundary adapted on this time's front: {} splits, {} collapses ({} \
+             refused; edges kept within {:.3} to {:.3}); {} boundary vertices, {} cells",
+            report.splits,
+            report.collapses,
+            report.refused,
+            params.bounds[0] * params.spacing,
+            params.bounds[1] * params.spacing,
+            next.vertex_of.len(),
+            next.mesh.n_cells()
+        ));
+        sink.step(&Step {
+            number: next.steps,
+            time: scan.time,
+            deformed: &raw,
+            improved: &next.mesh,
+            initial_points: &next.initial_points,
+            generation: next.generation,
+            ids: &next.ids,
+        })?;
+        let quality = (QualityStats::of(&raw), QualityStats::of(&next.mesh));
+        let row = remesh_row([next.steps, t], scan.time, quality, improved);
+        self.record.steps.push(row);
+        *now = next;
+        Ok((prev, Some(report)))
+    }
+
+    /// The adaptation's spacing and bounds at a time of segmentation `d`: the boundary
+    /// spacing, the bounds widened to the generation's first boundary edges.
+    fn adapt_params(&self, now: &Current<D>, d: &Segmented) -> AdaptParams {
+        let b = &self.config.boundary;
+        let h = b.spacing_or(levelset::min_spacing(&d.phi));
+        let [lo, hi] = b.spacing_bounds;
+        let [e0, e1] = now.edge_range;
+        let lo = if e0 > 0.0 { lo.min(e0 / h) } else { lo };
+        AdaptParams {
+            spacing: h,
+            bounds: [lo, hi.max(e1 / h)],
+            ..AdaptParams::default()
+        }
     }
 
     /// Remeshes the domain at time `t` from its level set (the initial mesher), transfers
@@ -352,6 +490,7 @@ where
         next.generation = now.generation + 1;
         next.steps = now.steps + 1;
         next.initial_points = tr.initial_points;
+        next.ids = VertexIds::of_mesh_from(&next.mesh, &next.vertex_of, now.ids.next);
         sink.note(&format!(
             "time {t}: topology event ({why}); remeshed the domain from this time's level set \
              (mesh generation {}): {note}; first-scan positions transferred ({} vertices \
@@ -379,6 +518,7 @@ where
             improved: &next.mesh,
             initial_points: &next.initial_points,
             generation: next.generation,
+            ids: &next.ids,
         };
         sink.step(&step)?;
         let quality = (QualityStats::of(&raw), QualityStats::of(&next.mesh));
@@ -389,6 +529,7 @@ where
             previous: &previous,
             movement: &movement,
             carried: None,
+            adapted: None,
             steps: 1,
             deformed: None,
         };
@@ -421,6 +562,8 @@ where
             previous: a.previous,
             movement: a.movement,
             generation: now.generation,
+            vertex_of: &now.vertex_of,
+            ids: &now.ids,
         })?;
         let truth = match &scan.truth {
             Some(m) => truth_distance(&now.boundary, d, m)?,
@@ -430,6 +573,7 @@ where
         self.record.times.push(TimeRow {
             carried_max_residual_voxels: a.carried.map(|c| c.0),
             carried_spacing_ratio: a.carried.map(|c| c.1),
+            adapted: a.adapted,
             steps: a.steps,
             truth,
             ..self.time_row(t, now, stats, a.deformed, iterations)
@@ -439,6 +583,7 @@ where
         self.meshes.push(now.mesh.clone());
         self.boundaries.push(now.boundary.clone());
         self.generations.push(now.generation);
+        self.vertex_ids.push(now.boundary_ids());
         self.checkpoint(t, now, sink)
     }
 
@@ -519,7 +664,7 @@ where
         };
         let mut rows: Vec<StepRow> = Vec::new();
         let first = now.steps;
-        let (initial_points, generation) = (&now.initial_points, now.generation);
+        let (initial_points, generation, ids) = (&now.initial_points, now.generation, &now.ids);
         let mut observer = |info: &StepInfo, raw: &Mesh<D>, better: &Mesh<D>| -> Result<()> {
             let r = &StepRecord::of(info, raw, better);
             let row = step_row(
@@ -540,6 +685,7 @@ where
                 improved: better,
                 initial_points,
                 generation,
+                ids,
             })?;
             rows.push(row);
             Ok(())
@@ -575,6 +721,7 @@ where
             evolution_iterations,
             carried_max_residual_voxels: None,
             carried_spacing_ratio: None,
+            adapted: None,
             steps: 0,
             mesh_measure: now.mesh.measure(None),
             quality,
@@ -633,6 +780,8 @@ where
     }
     Ok(Current {
         initial_points: init.mesh.points.clone(),
+        ids: VertexIds::of_mesh_from(&init.mesh, &init.vertex_of, 0),
+        edge_range: adapt::edge_range(&init.mesh),
         mesh: init.mesh,
         part,
         surface_of,
@@ -677,6 +826,8 @@ struct Arrival<'a, const D: usize> {
     movement: &'a [f64],
     /// The carry's largest residual and spacing ratio (none after a remesh).
     carried: Option<(f64, f64)>,
+    /// The boundary adaptation's splits and collapses, if it changed the mesh.
+    adapted: Option<[usize; 2]>,
     /// Steps to this time.
     steps: usize,
     /// Quality of the last step straight out of FEMWARP.
@@ -702,8 +853,15 @@ fn is_event(e: &BoundaryError) -> bool {
     }
 }
 
-/// The step row of a remesh (step number and time index `[step, t]`): the new mesh as made
-/// and improved, no FEMWARP solve.
+/// How far each point of `b` is from the same point of `a`.
+fn distances<const D: usize>(a: &Surface<D>, b: &Surface<D>) -> Vec<f64> {
+    (a.points.iter().zip(&b.points))
+        .map(|(p, q)| (p - q).norm())
+        .collect()
+}
+
+/// The step row of a remesh or a boundary adaptation (step number and time index
+/// `[step, t]`): the new mesh as made and improved, no FEMWARP solve.
 fn remesh_row(
     [step, t]: [usize; 2],
     time: f64,

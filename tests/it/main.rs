@@ -32,6 +32,7 @@ mod resume;
 mod topology;
 mod track;
 mod tracking;
+mod vertex_ids;
 mod wall_motion;
 mod warp;
 mod warp_affine;
