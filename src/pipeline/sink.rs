@@ -57,7 +57,8 @@ pub struct Reached<'a, const D: usize> {
     /// The tracked boundary at this time.
     pub boundary: &'a Surface<D>,
     /// The tracked boundary at the previous time (same points, same order; after a remesh,
-    /// the nearest points of the previous boundary).
+    /// the nearest points of the previous boundary; after a boundary adaptation, where the
+    /// kept points were and, for inserted ones, between their parents').
     pub previous: &'a Surface<D>,
     /// How far each boundary point moved since the previous time (world units).
     pub movement: &'a [f64],

@@ -46,7 +46,7 @@ pub struct Tracking<const D: usize> {
     /// The mesh at each scan time (the first is the initial mesh).
     pub meshes: Vec<Mesh<D>>,
     /// The tracked boundary at each scan time: the same points in the same order within one
-    /// mesh generation.
+    /// mesh generation until the boundary is adapted; [`Tracking::vertex_ids`] maps them.
     pub boundaries: Vec<Surface<D>>,
     /// The mesh generation at each scan time (one more after every remesh).
     pub generations: Vec<usize>,
@@ -448,16 +448,22 @@ where
     }
 
     /// The adaptation's spacing and bounds at a time of segmentation `d`: the boundary
-    /// spacing, the bounds widened to the generation's first boundary edges.
+    /// spacing, the bounds widened to the generation's first boundary edges with a slack of
+    /// [`EDGE_SLACK`], so that the mesher's own short or long edges (3D isosurface stuffing
+    /// makes both), moved a little by the carry, are left alone.
     fn adapt_params(&self, now: &Current<D>, d: &Segmented) -> AdaptParams {
         let b = &self.config.boundary;
         let h = b.spacing_or(levelset::min_spacing(&d.phi));
         let [lo, hi] = b.spacing_bounds;
         let [e0, e1] = now.edge_range;
-        let lo = if e0 > 0.0 { lo.min(e0 / h) } else { lo };
+        let lo = if e0 > 0.0 {
+            lo.min(e0 / (EDGE_SLACK * h))
+        } else {
+            lo
+        };
         AdaptParams {
             spacing: h,
-            bounds: [lo, hi.max(e1 / h)],
+            bounds: [lo, hi.max(EDGE_SLACK * e1 / h)],
             ..AdaptParams::default()
         }
     }
@@ -852,6 +858,10 @@ fn is_event(e: &BoundaryError) -> bool {
         ),
     }
 }
+
+/// How much shorter than the first mesh's shortest boundary edge (or longer than its longest)
+/// an edge must get before the adaptation changes it, where that is beyond the spacing bounds.
+const EDGE_SLACK: f64 = 1.5;
 
 /// How far each point of `b` is from the same point of `a`.
 fn distances<const D: usize>(a: &Surface<D>, b: &Surface<D>) -> Vec<f64> {
