@@ -33,6 +33,7 @@ mod seed_parts;
 mod topology;
 mod track;
 mod tracking;
+mod vertex_ids;
 mod wall_motion;
 mod warp;
 mod warp_affine;
