@@ -138,7 +138,8 @@ def main():
             write_obj(obj, verts, faces)
             t0 = time.perf_counter()
             r = subprocess.run([VENTRACK, "mesh", "--boundary", str(obj), "--size", str(h),
-                                "--out", str(vtu)], capture_output=True, text=True)
+                                "--grade", "0", "--out", str(vtu)],
+                               capture_output=True, text=True)
             wall = time.perf_counter() - t0
             if r.returncode != 0:
                 failures.append(f"{domain}: ventrack exit {r.returncode}: {r.stderr.strip()}")

@@ -31,8 +31,8 @@ single-slice mask images give a 2D triangle mesh (constrained Delaunay refinemen
 --min-angle, --max-area or --size, --grade). Volumes (NIfTI, .vti, TIFF stacks, folders or \
 globs of slices, DICOM series) and closed triangle surfaces (.obj/.vtp/.vtk) give a 3D tetrahedral \
 mesh by isosurface stuffing on a body-centred cubic lattice of spacing --size: its dihedral \
-angles lie in 10.7..164.8 degrees (the uniform lattice's bound). With --grade G > 0 the \
-lattice stays uniform along the surface and coarsens inside by octree levels (cells up to 32 \
+angles lie in 10.7..164.8 degrees (the uniform lattice's bound). With --grade G > 0 (the \
+default is 0.5 in 3D; --grade 0 gives the uniform lattice) the lattice stays uniform along the surface and coarsens inside by octree levels (cells up to 32 \
 times --size) where the size h + G d allows, d the distance to the surface; the boundary is \
 then the uniform lattice's and the cells away from it have dihedral angles in 30..144.74 \
 degrees (with --regions csf both surfaces lie in the uniform band). A 3D volume is a mask (inside > 0.5) or a level set \
@@ -78,14 +78,14 @@ pub struct Args {
     /// equilateral triangle on the median ventricle boundary segment.
     #[arg(long, conflicts_with = "size")]
     pub max_area: Option<f64>,
-    /// 2D: target edge length at the ventricles (instead of --max-area). 3D: the lattice
-    /// spacing in world units (default twice the smallest voxel size; a sixteenth of the box's
-    /// smallest side for a surface).
+    /// 2D: target edge length at the ventricles (instead of --max-area). 3D: the finest
+    /// lattice spacing in world units (default the smallest voxel size, as a scenario's
+    /// `[mesh] size`; a sixteenth of the box's smallest side for a surface).
     #[arg(long)]
     pub size: Option<f64>,
     /// Grading: the edge length grows by G per unit of distance from the boundary (0:
     /// uniform). In 3D the lattice coarsens by octree levels inside the domain. Default: a
-    /// scenario's `[mesh] grade`, 0.3 in 2D and 0 (the uniform lattice) in 3D.
+    /// scenario's `[mesh] grade`, 0.3 in 2D and 0.5 in 3D.
     #[arg(long, value_name = "G")]
     pub grade: Option<f64>,
     /// Ventricles as holes or as a CSF region (`cavity`, the 3D name, is the same as `holes`).
@@ -492,8 +492,8 @@ fn level_set_3d(path: &Path, input: Input, size: Option<f64>) -> Result<(Volume,
             Ok((surface_grid(path, &s, h)?, h))
         }
         Input::Volume(v) => {
-            let h = size
-                .unwrap_or_else(|| 2.0 * v.spacing.iter().cloned().fold(f64::INFINITY, f64::min));
+            let voxel = v.spacing.iter().cloned().fold(f64::INFINITY, f64::min);
+            let h = size.unwrap_or_else(|| crate::pipeline::MeshConfig::default().size_3d(voxel));
             let phi = match meshing::volume_level_set(&v).map_err(|e| e.in_file(path))? {
                 std::borrow::Cow::Borrowed(_) => None,
                 std::borrow::Cow::Owned(phi) => Some(phi),

@@ -140,11 +140,13 @@ fn refuse_brain_vertices<'de, De: serde::Deserializer<'de>>(_: De) -> Result<Rem
 pub struct MeshConfig {
     /// Minimum angle in degrees (2D).
     pub min_angle: f64,
-    /// Target edge length near the ventricles (world units; in 3D the lattice spacing); when
-    /// absent, from the boundary spacing in 2D and twice the voxel size in 3D.
+    /// Target edge length near the ventricles (world units; in 3D the finest lattice spacing);
+    /// when absent, from the boundary spacing in 2D and the smallest voxel size in 3D (so
+    /// that ventricle parts a few voxels thick are resolved).
     pub size: Option<f64>,
     /// Grading: the edge length grows as `h0 + grade * d` with the distance `d` to the
-    /// boundary (0 = uniform). When absent: 0.3 in 2D, 0 (the uniform lattice) in 3D.
+    /// boundary (0 = uniform). When absent: [`DEFAULT_GRADE_2D`] in 2D,
+    /// [`DEFAULT_GRADE_3D`] in 3D (octree levels of the lattice, inside the domain).
     pub grade: Option<f64>,
     /// Holes or a CSF region.
     pub regions: RegionMode,
@@ -164,10 +166,24 @@ impl Default for MeshConfig {
 /// The 2D mesher's default grading.
 pub const DEFAULT_GRADE_2D: f64 = 0.3;
 
+/// The 3D mesher's default grading: the one-voxel lattice at the surfaces coarsens by octree
+/// levels inside the domain, so the fine size costs cells only where the boundary is.
+pub const DEFAULT_GRADE_3D: f64 = 0.5;
+
 impl MeshConfig {
-    /// The grading in dimension `dim`: as given, else 0.3 in 2D and 0 in 3D.
+    /// The grading in dimension `dim`: as given, else [`DEFAULT_GRADE_2D`] in 2D and
+    /// [`DEFAULT_GRADE_3D`] in 3D.
     pub fn grade(&self, dim: usize) -> f64 {
-        self.grade
-            .unwrap_or(if dim == 2 { DEFAULT_GRADE_2D } else { 0.0 })
+        self.grade.unwrap_or(if dim == 2 {
+            DEFAULT_GRADE_2D
+        } else {
+            DEFAULT_GRADE_3D
+        })
+    }
+
+    /// The 3D lattice spacing for a scan whose smallest voxel size is `voxel`: as given,
+    /// else one voxel (a lattice of two voxels merges parts two voxels apart).
+    pub fn size_3d(&self, voxel: f64) -> f64 {
+        self.size.unwrap_or(voxel)
     }
 }

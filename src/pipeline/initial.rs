@@ -74,9 +74,7 @@ impl Mesher<2> for Dim<2> {
 impl Mesher<3> for Dim<3> {
     fn initial_mesh(config: &TrackConfig, t0: &Segmented) -> Result<InitialMesh<3>> {
         let m = &config.mesh;
-        let h = m
-            .size
-            .unwrap_or_else(|| 2.0 * levelset::min_spacing(&t0.domain));
+        let h = m.size_3d(levelset::min_spacing(&t0.domain));
         let opts = StuffingOptions {
             size: h,
             split_prescribed: true,
@@ -116,5 +114,92 @@ impl Mesher<3> for Dim<3> {
             vertex_of,
             note,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::image::Volume;
+
+    /// The first scan of a 2 mm brain (the crops' voxel) of `dims` voxels: the outer mask all
+    /// but a border of two voxels, the ventricles the voxels `(i, j, k)` where `inside`.
+    fn scan(dims: [usize; 3], inside: impl Fn([f64; 3]) -> bool) -> Segmented {
+        let mut outer = Volume::filled(dims, 0.0);
+        outer.spacing = [2.0; 3];
+        let mut ventricles = outer.clone();
+        for k in 0..dims[2] {
+            for j in 0..dims[1] {
+                for i in 0..dims[0] {
+                    let brain = [(i, 0), (j, 1), (k, 2)]
+                        .iter()
+                        .all(|&(x, a)| x >= 2 && x + 2 < dims[a]);
+                    outer.set(i, j, k, f32::from(u8::from(brain)));
+                    let v = inside([i as f64, j as f64, k as f64]);
+                    ventricles.set(i, j, k, f32::from(u8::from(v)));
+                }
+            }
+        }
+        let phi = levelset::signed_distance(&ventricles).expect("ventricles are not empty");
+        let psi = levelset::signed_distance(&outer).expect("the brain is not empty");
+        // The meshed domain: inside the brain, outside the ventricles.
+        let domain = psi.with_data(
+            psi.data
+                .iter()
+                .zip(&phi.data)
+                .map(|(a, b)| a.max(-b))
+                .collect(),
+        );
+        Segmented {
+            image: outer.clone(),
+            ventricles,
+            outer,
+            phi,
+            psi,
+            domain,
+            threshold: 0.5,
+            evolution: None,
+            fronts: Vec::new(),
+            registration: None,
+        }
+    }
+
+    /// The boundary components of the default initial mesh and of the segmentation's domain.
+    fn components(t0: &Segmented) -> (usize, usize) {
+        let init = <Dim<3> as Mesher<3>>::initial_mesh(&TrackConfig::default(), t0).unwrap();
+        let seg = levelset::contour::<3>(&t0.domain, 0.0).unwrap();
+        (init.surface.components().1, seg.components().1)
+    }
+
+    #[test]
+    fn default_mesh_keeps_apart_two_parts_two_voxels_apart() {
+        // Two ventricle balls of radius 4.5 voxels whose spheres are two voxels apart, each
+        // about one voxel from the brain surface, at three sub-voxel offsets of the lattice:
+        // the brain surface and both ventricle walls. The former default, the uniform lattice
+        // of two voxels, merges them (measured: one or two components instead of three).
+        for off in [0.25, 0.5, 0.75] {
+            let (r, gap, x0) = (4.5, 2.0, 12.0 + off);
+            let c = [
+                [x0 - r - gap / 2.0, 12.3, 11.7],
+                [x0 + r + gap / 2.0, 12.6, 12.1],
+            ];
+            let ball = |p: [f64; 3], c: [f64; 3]| {
+                (0..3).map(|a| (p[a] - c[a]).powi(2)).sum::<f64>().sqrt() < r
+            };
+            let t0 = scan([26, 24, 24], |p| ball(p, c[0]) || ball(p, c[1]));
+            assert_eq!(components(&t0), (3, 3), "offset {off}");
+        }
+    }
+
+    #[test]
+    fn default_mesh_resolves_a_part_two_voxels_thick() {
+        // A slab two voxels thick beside a block: both walls are kept.
+        let block =
+            |p: [f64; 3], lo: [f64; 3], hi: [f64; 3]| (0..3).all(|a| p[a] >= lo[a] && p[a] < hi[a]);
+        let t0 = scan([24, 18, 18], |p| {
+            block(p, [5.0, 5.0, 5.0], [7.0, 13.0, 13.0])
+                || block(p, [12.0, 5.0, 5.0], [18.0, 13.0, 13.0])
+        });
+        assert_eq!(components(&t0), (3, 3));
     }
 }

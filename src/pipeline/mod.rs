@@ -27,6 +27,7 @@ mod truth;
 
 pub use config::{
     BoundaryConfig, BoundaryMethod, MeshConfig, Outer, TrackConfig, DEFAULT_GRADE_2D,
+    DEFAULT_GRADE_3D,
 };
 pub use error::TrackError;
 pub use folder::{checksum, Figures, OutputFolder, RunOptions};
