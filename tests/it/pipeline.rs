@@ -378,10 +378,11 @@ fn bad_scenarios_are_refused_with_the_file_and_line() {
 }
 
 /// The shipped MNI crop through `ventrack run` in 3D. Its ventricles touch dark voxels that
-/// reach the crop's border, so the brain mask leaves them open; at the default lattice (two
-/// voxels) their thin parts split. Each problem is said at time 0 with its remedy, and the
-/// remedies work: a box as the outer boundary and a one-voxel lattice mesh the ventricles as
-/// a CSF region and carry them to the next time.
+/// reach the crop's border, so the brain mask leaves them open; at a lattice of two voxels
+/// (the former default) their thin parts split. Each problem is said at time 0 with its
+/// remedy, and the remedies work: a box as the outer boundary, with the default one-voxel
+/// lattice, meshes the ventricles as holes or as a CSF region and carries them to the next
+/// time.
 #[test]
 fn a_crop_is_refused_at_time_0_with_the_remedy_and_runs_with_it() {
     let dir = tempfile::tempdir().unwrap();
@@ -423,12 +424,15 @@ fn a_crop_is_refused_at_time_0_with_the_remedy_and_runs_with_it() {
             && err.contains("outer = \"box\""),
         "{err}"
     );
-    let (code, err) = run("coarse", "[boundary]\nouter = \"box\"\n");
+    let (code, err) = run("coarse", "[boundary]\nouter = \"box\"\n[mesh]\nsize = 4\n");
     assert_eq!(code, Some(2), "{err}");
     assert!(
         err.contains("time 0") && err.contains("does not resolve") && err.contains("[mesh] size"),
         "{err}"
     );
+    let (code, err) = run("default", "[boundary]\nouter = \"box\"\n");
+    assert_eq!(code, Some(0), "{err}");
+    assert!(dir.path().join("default/series.pvd").exists());
     let (code, err) = run(
         "fine",
         "[boundary]\nouter = \"box\"\n[mesh]\nregions = \"csf\"\nsize = 2\n",

@@ -32,7 +32,8 @@ fn scans<const D: usize>(n: usize, depth: usize, spacing: f64) -> Vec<Scan<D>> {
         .collect()
 }
 
-/// Every step valid, one mesh and boundary per time with the same points, prescribed vertices
+/// Every step valid, one mesh and boundary per time with the same points within a mesh
+/// generation, prescribed vertices
 /// on the tracked boundary, and the tracked ventricles near the truth.
 fn check<const D: usize>(tracking: &Tracking<D>, sink: &MemorySink<D>, times: usize)
 where
@@ -49,8 +50,14 @@ where
         sink.steps.iter().all(|(_, m)| valid(m)),
         "a step inverted a cell"
     );
-    let n = tracking.boundaries[0].points.len();
-    assert!(tracking.boundaries.iter().all(|b| b.points.len() == n));
+    // Within one mesh generation the boundary keeps its points (a remesh makes new ones).
+    let generation: Vec<usize> = tracking.record.times.iter().map(|r| r.generation).collect();
+    for (t, b) in tracking.boundaries.iter().enumerate().skip(1) {
+        if generation[t] == generation[t - 1] {
+            let n = tracking.boundaries[t - 1].points.len();
+            assert_eq!(b.points.len(), n, "time {t}: {:#?}", sink.notes);
+        }
+    }
     let times_of_steps: Vec<f64> = sink.steps.iter().map(|s| s.0).collect();
     assert!(
         times_of_steps.windows(2).all(|w| w[0] < w[1]),
