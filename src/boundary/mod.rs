@@ -10,9 +10,11 @@
 mod error;
 pub use error::BoundaryError;
 
+mod apart;
 mod correspond;
 mod resample;
 
+pub use apart::{resample_spaced_apart, Apart, MIN_GAP};
 pub use correspond::{
     carry, first_crossing, follow, is_simple, mesh_boundary, track, Carried, CarryParams,
 };

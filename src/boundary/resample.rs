@@ -11,6 +11,15 @@ pub fn resample_loop(points: &[Point<2>], n: usize) -> Result<Vec<Point<2>>> {
     if n < 3 {
         return Err(BoundaryError::TooFewVertices { n }.into());
     }
+    let cum = cumulative_length(points)?;
+    let total = cum[points.len()];
+    let arcs: Vec<f64> = (0..n).map(|k| total * k as f64 / n as f64).collect();
+    Ok(at_arc_lengths(points, &cum, &arcs))
+}
+
+/// The cumulative arc length at every vertex of the closed polyline `points`, ending with the
+/// total length (closing segment included); refused when it has under 3 vertices or no length.
+pub(super) fn cumulative_length(points: &[Point<2>]) -> Result<Vec<f64>> {
     let m = points.len();
     if m < 3 {
         return Err(BoundaryError::ShortBoundary { m }.into());
@@ -25,19 +34,25 @@ pub fn resample_loop(points: &[Point<2>], n: usize) -> Result<Vec<Point<2>>> {
     if total <= 0.0 || !total.is_finite() {
         return Err(BoundaryError::ZeroLength.into());
     }
-    let mut out = Vec::with_capacity(n);
+    Ok(cum)
+}
+
+/// The points of the closed polyline `points` (cumulative lengths `cum`) at the arc lengths
+/// `arcs`, which are increasing and within `[0, total)`.
+fn at_arc_lengths(points: &[Point<2>], cum: &[f64], arcs: &[f64]) -> Vec<Point<2>> {
+    let m = points.len();
     let mut seg = 0;
-    for k in 0..n {
-        let s = total * k as f64 / n as f64;
-        while seg + 1 < m && cum[seg + 1] <= s {
-            seg += 1;
-        }
-        let len = cum[seg + 1] - cum[seg];
-        let t = if len > 0.0 { (s - cum[seg]) / len } else { 0.0 };
-        let (a, b) = (points[seg], points[(seg + 1) % m]);
-        out.push(a + (b - a) * t);
-    }
-    Ok(out)
+    arcs.iter()
+        .map(|&s| {
+            while seg + 1 < m && cum[seg + 1] <= s {
+                seg += 1;
+            }
+            let len = cum[seg + 1] - cum[seg];
+            let t = if len > 0.0 { (s - cum[seg]) / len } else { 0.0 };
+            let (a, b) = (points[seg], points[(seg + 1) % m]);
+            a + (b - a) * t
+        })
+        .collect()
 }
 
 /// Every loop of `s` resampled to `n` equally spaced vertices (see [`resample_loop`]), loops in

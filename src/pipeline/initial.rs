@@ -37,12 +37,14 @@ impl Mesher<2> for Dim<2> {
     fn initial_mesh(config: &TrackConfig, t0: &Segmented) -> Result<InitialMesh<2>> {
         let (b, m) = (&config.boundary, &config.mesh);
         let h = b.spacing_or(levelset::min_spacing(&t0.phi));
-        let outer = boundary::resample_spaced(&levelset::contour::<2>(&t0.psi, 0.0)?, h)?;
-        let vent = boundary::resample_spaced(&levelset::contour::<2>(&t0.phi, 0.0)?, h)?;
-        let mut loops = boundary::loops_of(&outer)?;
-        loops.extend(boundary::loops_of(&vent)?);
+        let mut loops = boundary::loops_of(&levelset::contour::<2>(&t0.psi, 0.0)?)?;
+        loops.extend(boundary::loops_of(&levelset::contour::<2>(&t0.phi, 0.0)?)?);
+        // Resampled at the spacing, with narrow gaps kept open (a septum just cut, a ventricle near the
+        // outline): the boundary vertices are prescribed, so a gap much narrower than the
+        // spacing would force flat triangles across it.
+        let apart = boundary::resample_spaced_apart(&Surface::from_loops(&loops)?, h)?;
         // Outer boundaries counter-clockwise, ventricles (holes) clockwise.
-        let surface = meshing::Domain::orient_loops(&Surface::from_loops(&loops)?)?;
+        let surface = meshing::Domain::orient_loops(&Surface::from_loops(&apart.loops)?)?;
         let opts = TriangulateOptions {
             min_angle: m.min_angle,
             max_area: m.size.map(TriangulateOptions::area_for_size),
@@ -51,10 +53,18 @@ impl Mesher<2> for Dim<2> {
             ..TriangulateOptions::default()
         };
         let r = meshing::triangulate(&surface, &opts)?;
+        let apart_note = match apart.moved {
+            0 => String::new(),
+            n => format!(
+                "; {n} boundary vertices moved apart (at most {:.3}) to keep gaps {:.3} open",
+                apart.largest_move,
+                boundary::MIN_GAP * h
+            ),
+        };
         let note = format!(
-            "initial mesh (constrained Delaunay, min angle {}, size {:.3}): {} vertices, {} \
-             triangles; {} cells below the minimum angle (forced by the input), {} cells with \
-             only prescribed vertices",
+            "initial mesh (constrained Delaunay, min angle {}, size {:.3}{apart_note}): {} vertices, \
+             {} triangles; {} cells below the minimum angle (forced by the input), {} cells \
+             with only prescribed vertices",
             m.min_angle,
             r.size,
             r.mesh.n_points(),

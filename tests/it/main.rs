@@ -27,6 +27,7 @@ mod mesh_surface;
 mod meshing_surfaces;
 mod pipeline;
 mod reference_meshes;
+mod remesh_quality;
 mod reproducible;
 mod resume;
 mod topology;
