@@ -1,8 +1,10 @@
 //! The quality of the 2D mesh made at a topology event: two ventricle parts one or two voxels
 //! apart, as a seeded split or an opening septum leaves them, meshed by `Mesher<2>` from their
 //! level set and improved, have no cell worse than inverse mean ratio 3, no inverted cell, the
-//! level set's component count and their boundary on its contour.
+//! level set's component count and their boundary on its contour (within half the narrowest
+//! gap where a gap was opened).
 
+use ventrack::boundary::MIN_GAP;
 use ventrack::geometry::{Dim, Point};
 use ventrack::image::Volume;
 use ventrack::levelset::{self, signed_distance};
@@ -96,13 +98,20 @@ fn the_mesh_of_two_parts_a_voxel_apart_is_good_after_improvement() {
         assert_eq!(ventricles.loops().unwrap().len(), 2, "{case}");
         let ids = mesh.topological_boundary_ids();
         assert_eq!(ids.iter().copied().max(), Some(3), "{case}");
-        // Every boundary vertex on a contour (the boundary vertices are not moved).
+        // Every boundary vertex on a contour, or moved out of a narrow gap by at most half
+        // the narrowest gap; those are the only ones off it.
+        let most = 0.5 * MIN_GAP * levelset::min_spacing(&t0.phi);
+        let mut off = 0;
         for (v, &b) in ids.iter().enumerate() {
             if b > 0 {
                 let p = mesh.points[v];
                 let d = distance_to(&ventricles, &p).min(distance_to(&outline, &p));
-                assert!(d < 1e-9, "vertex {v} {d} off the contour; {case}");
+                assert!(d <= most + 1e-9, "vertex {v} {d} off the contour; {case}");
+                off += usize::from(d > 1e-9);
             }
         }
+        // Only the two cuts whose contours are closer than the narrowest gap were opened.
+        let opened = width == 1 && cut < 0.1;
+        assert_eq!(off > 0, opened, "{off} vertices off the contour; {case}");
     }
 }
