@@ -50,18 +50,23 @@ where
         sink.steps.iter().all(|(_, m)| valid(m)),
         "a step inverted a cell"
     );
-    // Within one mesh generation the boundary keeps its points (a remesh makes new ones).
-    let generation: Vec<usize> = tracking.record.times.iter().map(|r| r.generation).collect();
+    // Within one mesh generation the boundary keeps its points but for the adaptation's
+    // splits and collapses (a remesh makes new ones).
+    let rows = &tracking.record.times;
     for (t, b) in tracking.boundaries.iter().enumerate().skip(1) {
-        if generation[t] == generation[t - 1] {
-            let n = tracking.boundaries[t - 1].points.len();
+        if rows[t].generation == rows[t - 1].generation {
+            let [splits, collapses] = rows[t].adapted.unwrap_or([0, 0]);
+            let n = tracking.boundaries[t - 1].points.len() + splits - collapses;
             assert_eq!(b.points.len(), n, "time {t}: {:#?}", sink.notes);
         }
     }
     let times_of_steps: Vec<f64> = sink.steps.iter().map(|s| s.0).collect();
+    // Steps go forward in time; a time's adaptation is one more step at that time.
+    let adapted = rows.iter().filter(|r| r.adapted.is_some()).count();
+    let repeated = times_of_steps.windows(2).filter(|w| w[0] == w[1]).count();
     assert!(
-        times_of_steps.windows(2).all(|w| w[0] < w[1]),
-        "{times_of_steps:?}"
+        times_of_steps.windows(2).all(|w| w[0] <= w[1]) && repeated == adapted,
+        "{times_of_steps:?}, {adapted} adaptations"
     );
     // The last mesh's prescribed vertices are where the correspondence put the boundary.
     let last = tracking.meshes.last().unwrap();
