@@ -322,6 +322,23 @@ pub enum FormatError {
         /// The file's size.
         file_len: usize,
     },
+    /// An element of a fixed-size VR whose length is no multiple of that size (PS3.5 6.2): the
+    /// parser would read past its value into the next header.
+    #[error("element ({group:04X},{element:04X}) at byte {at} has VR {vr} of {size}-byte values but declares {length} bytes")]
+    DicomValueSize {
+        /// The tag's group.
+        group: u16,
+        /// The tag's element.
+        element: u16,
+        /// Where its value starts.
+        at: usize,
+        /// The VR as written.
+        vr: String,
+        /// The size of one value of that VR.
+        size: u32,
+        /// The declared length.
+        length: u32,
+    },
     /// Several frames in one file.
     #[error("multi-frame file ({frames} frames): only one slice per file is supported")]
     MultiFrame {

@@ -104,3 +104,34 @@ fn an_unknown_vr_with_a_long_length_is_refused_before_the_parser_allocates_it() 
     // largest thing allocated, give or take the path buffers.
     assert!(largest < 64 << 10, "largest allocation {largest} B");
 }
+
+/// libFuzzer's slowest DICOM cases (578 bytes each, kept in `tests/fuzz/regressions`): Columns
+/// written as FL with 2 bytes, Image Position as AT with 6. The parser read on into the next
+/// header and allocated 0.76 and 1.5 GB before it failed; the walk now refuses a length that is
+/// no multiple of its VR's value size, before the parser runs.
+#[test]
+fn a_value_length_that_splits_a_value_is_refused_before_the_parser_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases: [(&str, &[u8], &str); 2] = [
+        (
+            "fl.dcm",
+            include_bytes!("../fuzz/regressions/dicom_fl_of_2_bytes.dcm"),
+            "(0028,0011) at byte 448 has VR FL of 4-byte values but declares 2 bytes",
+        ),
+        (
+            "at.dcm",
+            include_bytes!("../fuzz/regressions/dicom_at_of_6_bytes.dcm"),
+            "(0020,0032) at byte 384 has VR AT of 4-byte values but declares 6 bytes",
+        ),
+    ];
+    for (name, bytes, said) in cases {
+        let p = dir.path().join(name);
+        std::fs::write(&p, bytes).unwrap();
+        let (largest, read) = largest_allocation(|| read_volume(&p, &VolumeReadOptions::default()));
+        let e = read.unwrap_err();
+        let msg = e.to_string();
+        assert_eq!(e.exit_code(), 2, "{msg}");
+        assert!(msg.contains(name) && msg.contains(said), "{msg}");
+        assert!(largest < 64 << 10, "{name}: largest allocation {largest} B");
+    }
+}

@@ -43,6 +43,37 @@ struct Header {
     value_at: usize,
     length: u32,
     sequence: bool,
+    /// The VR as written (explicit syntaxes only).
+    vr: Option<[u8; 2]>,
+}
+
+/// The size of one value of a fixed-size VR (PS3.5 6.2, table 6.2-1): a length that is no
+/// multiple of it is invalid, and the parser would read on into the next header (a 578-byte
+/// file so misread allocated 1.5 GB before it failed).
+fn value_size(vr: &[u8; 2]) -> Option<u32> {
+    match vr {
+        b"US" | b"SS" | b"OW" => Some(2),
+        b"UL" | b"SL" | b"FL" | b"AT" | b"OF" | b"OL" => Some(4),
+        b"FD" | b"SV" | b"UV" | b"OD" | b"OV" => Some(8),
+        _ => None,
+    }
+}
+
+/// Refuses a length that is no multiple of its VR's value size.
+fn check_value_size(path: &Path, h: &Header) -> Result<()> {
+    let Some(vr) = h.vr else { return Ok(()) };
+    match value_size(&vr) {
+        Some(size) if h.length % size != 0 => Err(FormatError::DicomValueSize {
+            group: h.group,
+            element: h.element,
+            at: h.value_at,
+            vr: String::from_utf8_lossy(&vr).into_owned(),
+            size,
+            length: h.length,
+        }
+        .in_file(path)),
+        _ => Ok(()),
+    }
 }
 
 impl Header {
@@ -98,12 +129,14 @@ fn header(b: &[u8], at: usize, enc: Encoding) -> Option<Header> {
         }
         (at + 12, u32_at(b, at + 8, big), &b[at + 4..at + 6] == b"SQ")
     };
+    let vr = (enc.explicit && group != 0xFFFE).then(|| [b[at + 4], b[at + 5]]);
     Some(Header {
         group,
         element,
         value_at,
         length,
         sequence,
+        vr,
     })
 }
 
@@ -140,6 +173,7 @@ fn walk(path: &Path, b: &[u8], mut at: usize, enc: Encoding) -> Result<()> {
             continue;
         }
         let end = value_end(path, b, &h)?;
+        check_value_size(path, &h)?;
         if h.is(0xFFFE, 0xE0DD) {
             fragments = false;
         }
@@ -174,6 +208,7 @@ fn walk_meta(path: &Path, b: &[u8], mut at: usize) -> Result<Option<(usize, Stri
             return Ok(None);
         }
         let end = value_end(path, b, &h)?;
+        check_value_size(path, &h)?;
         if h.is(0x0002, 0x0010) {
             let text = String::from_utf8_lossy(&b[h.value_at..end]);
             syntax = text.trim_end_matches(['\0', ' ']).to_string();
@@ -255,6 +290,25 @@ mod tests {
         walk(Path::new("x.dcm"), b, 0, EXPLICIT)
             .unwrap_err()
             .to_string()
+    }
+
+    #[test]
+    fn a_length_that_is_no_multiple_of_its_vr_value_size_is_refused() {
+        // Image Position (Patient) written as AT with 6 bytes (a fuzz finding that made the
+        // parser read on into the next header and allocate 1.5 GB).
+        let mut b = short(0x0020, 0x0032, b"AT", 6);
+        b.extend_from_slice(b"0\\0\\0 ");
+        let msg = refusal(&b);
+        assert!(msg.contains("(0020,0032)") && msg.contains("AT of 4-byte values but declares 6"));
+        // Whole values of every fixed size, and a text VR of any length, pass.
+        for (vr, len) in [(b"US", 4u16), (b"AT", 8), (b"FD", 16), (b"DS", 7)] {
+            let mut b = short(0x0028, 0x0010, vr, len);
+            b.resize(8 + len as usize, b'0');
+            walk(Path::new("x.dcm"), &b, 0, EXPLICIT).unwrap();
+        }
+        let mut b = long(0x7FE0, 0x0010, b"OW", 3);
+        b.resize(15, 0);
+        assert!(refusal(&b).contains("OW of 2-byte values but declares 3"));
     }
 
     #[test]
