@@ -153,7 +153,7 @@ impl SegmentGrid {
 }
 
 /// The nearest point to `p` on the segment `a`-`b`.
-fn nearest_on_segment(p: &Point<2>, a: &Point<2>, b: &Point<2>) -> Point<2> {
+pub fn nearest_on_segment(p: &Point<2>, a: &Point<2>, b: &Point<2>) -> Point<2> {
     let ab = b - a;
     let l2 = ab.norm_squared();
     let t = if l2 > 0.0 {

@@ -14,7 +14,7 @@ mod apart;
 mod correspond;
 mod resample;
 
-pub use apart::{resample_spaced_apart, Apart, MIN_GAP};
+pub use apart::{nearest_on_segment, resample_spaced_apart, Apart, MIN_GAP};
 pub use correspond::{
     carry, first_crossing, follow, is_simple, mesh_boundary, track, Carried, CarryParams,
 };

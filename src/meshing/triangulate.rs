@@ -171,14 +171,7 @@ struct SizeField {
 }
 
 fn point_segment_distance(p: &Point<2>, a: &Point<2>, b: &Point<2>) -> f64 {
-    let ab = b - a;
-    let l2 = ab.norm_squared();
-    let t = if l2 > 0.0 {
-        ((p - a).dot(&ab) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (p - (a + ab * t)).norm()
+    (p - crate::boundary::nearest_on_segment(p, a, b)).norm()
 }
 
 impl SizeField {

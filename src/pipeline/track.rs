@@ -384,7 +384,7 @@ where
         previous: Surface<D>,
         sink: &mut dyn Sink<D>,
     ) -> Result<(Surface<D>, Option<AdaptReport>)> {
-        let (scan, d) = (&self.scans[t], &self.segmented[t]);
+        let d = &self.segmented[t];
         let params = self.adapt_params(now, d);
         let mut before = now.mesh.points.clone();
         for (&v, p) in now.vertex_of.iter().zip(&previous.points) {
@@ -431,18 +431,7 @@ where
             next.vertex_of.len(),
             next.mesh.n_cells()
         ));
-        sink.step(&Step {
-            number: next.steps,
-            time: scan.time,
-            deformed: &raw,
-            improved: &next.mesh,
-            initial_points: &next.initial_points,
-            generation: next.generation,
-            ids: &next.ids,
-        })?;
-        let quality = (QualityStats::of(&raw), QualityStats::of(&next.mesh));
-        let row = remesh_row([next.steps, t], scan.time, quality, improved);
-        self.record.steps.push(row);
+        self.whole_step(t, &next, &raw, improved, sink)?;
         *now = next;
         Ok((prev, Some(report)))
     }
@@ -466,6 +455,32 @@ where
             bounds: [lo, hi.max(EDGE_SLACK * e1 / h)],
             ..AdaptParams::default()
         }
+    }
+
+    /// A step made at time `t` as a whole (an adaptation or a remesh, not a warp): the mesh
+    /// `raw` as made and `next.mesh` after improvement go to the sink and the record.
+    fn whole_step(
+        &mut self,
+        t: usize,
+        next: &Current<D>,
+        raw: &Mesh<D>,
+        improved: ImproveReport,
+        sink: &mut dyn Sink<D>,
+    ) -> Result<()> {
+        let time = self.scans[t].time;
+        sink.step(&Step {
+            number: next.steps,
+            time,
+            deformed: raw,
+            improved: &next.mesh,
+            initial_points: &next.initial_points,
+            generation: next.generation,
+            ids: &next.ids,
+        })?;
+        let quality = (QualityStats::of(raw), QualityStats::of(&next.mesh));
+        let row = remesh_row([next.steps, t], time, quality, improved);
+        self.record.steps.push(row);
+        Ok(())
     }
 
     /// Remeshes the domain at time `t` from its level set (the initial mesher), transfers
@@ -517,19 +532,7 @@ where
             .zip(&next.boundary.points)
             .map(|(a, b)| (a - b).norm())
             .collect();
-        let step = Step {
-            number: next.steps,
-            time: scan.time,
-            deformed: &raw,
-            improved: &next.mesh,
-            initial_points: &next.initial_points,
-            generation: next.generation,
-            ids: &next.ids,
-        };
-        sink.step(&step)?;
-        let quality = (QualityStats::of(&raw), QualityStats::of(&next.mesh));
-        let row = remesh_row([next.steps, t], scan.time, quality, improved);
-        self.record.steps.push(row);
+        self.whole_step(t, &next, &raw, improved, sink)?;
         *now = next;
         let reached = Arrival {
             previous: &previous,
