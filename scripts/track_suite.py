@@ -19,9 +19,10 @@ deformation setting; a noise seed) it
      - area (2D, signed polygon area per loop) or volume (3D, closed surface per component)
        from the tracked boundary against the truth's (sum of the coverage);
      - every true part (face-connected part of coverage >= 1/2, of inscribed radius at least
-       1.5 voxels; thinner fragments left by a shrink are counted apart and left out of the
-       distances) tracked: as many tracked ventricle components as true parts, and each true
-       part's boundary within 2 voxels of the tracked one;
+       1.5 voxels; thinner fragments left by a shrink are counted apart, left out of the
+       distances, and how far the tracked boundary is from them is printed) tracked: as many
+       tracked ventricle components as true parts, and each true part's boundary within 2
+       voxels of the tracked one;
      - worst inverse mean ratio (computed here from the points) of the mesh at that time, and
        inverted cells (signed measure against the mesh's majority sign) of every VTU written
        for the steps up to that time.
@@ -476,8 +477,11 @@ def measure_time(run_dir, series, t, truth_row):
     g = Grid(os.path.join(series, f"truth_t{t}.vti"))
     cov_all = g.arrays["coverage"].astype(np.float64)
     lab, nt, fragments = true_parts(cov_all)
-    # The true boundary without the fragments (a part below the scan's resolution).
-    _, near = ndi.distance_transform_edt(lab == 0, return_indices=True)
+    # The true boundary without the fragments (a part below the scan's resolution): every rim
+    # voxel (coverage below 1/2) belongs to the nearest true part, fragments included, and only
+    # the kept parts' voxels are measured.
+    any_part = cov_all >= 0.5
+    _, near = ndi.distance_transform_edt(~any_part, return_indices=True)
     owner = lab[tuple(near)] if nt else np.zeros_like(lab)
     cov = np.where(owner > 0, cov_all, 0.0)
     h = g.voxel()
@@ -523,6 +527,11 @@ def measure_time(run_dir, series, t, truth_row):
         if len(pp) == 0 or v_tree.query(dense(pp, pc))[0].max() > ACCEPT["hausdorff"]:
             ok = False
     res["all_tracked"] = ok
+    # The fragments are not judged, but how far the tracked boundary is from them is said.
+    if fragments:
+        fp, fc = truth_boundary(np.where(owner == 0, cov_all, 0.0), g.is_2d)
+        if len(fp):
+            res["fragment_far"] = float(v_tree.query(dense(fp, fc))[0].max())
     return res
 
 
@@ -609,9 +618,13 @@ def fmt_row(r):
     parts = f"{r['true']}/{r['tracked']}" if "true" in r else "-"
     if r.get("fragments"):
         parts += f"+{r['fragments']}f"
+    far = r.get("fragment_far")
+    note = r.get("note", "")
+    if far is not None:
+        note = (note + " " if note else "") + f"(fragments up to {far:.1f} from the tracked)"
     return (f"{r['phantom']:<28} {r['group']:<11} {str(r['time']):>2} {f('mean', '7.3f')} "
             f"{f('hausdorff', '7.2f')} {f('area_err', '+8.2%')} {parts:>6} {f('imr', '6.2f')} "
-            f"{f('inverted', '4d')} {r['verdict']:<4} {r.get('note', '')}")
+            f"{f('inverted', '4d')} {r['verdict']:<4} {note}")
 
 
 def main():
@@ -659,7 +672,7 @@ def main():
         print(f"  {group:<11} rows {passed}/{len(rows)} PASS, phantoms {whole}/{len(names)} PASS")
     with open(os.path.join(a.out, "suite.csv"), "w", newline="") as f:
         keys = ["phantom", "group", "time", "mean", "hausdorff", "area_err", "true", "tracked",
-                "fragments", "all_tracked", "imr", "inverted", "verdict", "note"]
+                "fragments", "fragment_far", "all_tracked", "imr", "inverted", "verdict", "note"]
         w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
         w.writeheader()
         w.writerows(all_rows)

@@ -901,7 +901,9 @@ fn remesh_row(
 /// The error of time `t` (scan `scan`): bad input names the scan and the time (exit 2);
 /// anything else is a failure at run time there (exit 1).
 pub(super) fn at_time(e: Error, t: usize, scan: &str) -> Error {
-    if e.is_bad_input() {
+    if already_at_time(&e) {
+        e
+    } else if e.is_bad_input() {
         let e = TrackError::AtTime {
             time: t,
             source: Box::new(e),
@@ -912,6 +914,19 @@ pub(super) fn at_time(e: Error, t: usize, scan: &str) -> Error {
     }
 }
 
+/// Whether `e` already names its time (and scan): an error from a step inside the time's own
+/// handling, which is not wrapped twice.
+fn already_at_time(e: &Error) -> bool {
+    let track = match e {
+        Error::InFile { source, .. } => source.as_ref(),
+        e => e,
+    };
+    matches!(
+        track,
+        Error::Track(TrackError::AtTime { .. } | TrackError::FailedAtTime { .. })
+    )
+}
+
 /// A failure at run time at time `t`.
 fn failed_at(e: Error, t: usize, scan: &str) -> Error {
     TrackError::FailedAtTime {
@@ -920,4 +935,29 @@ fn failed_at(e: Error, t: usize, scan: &str) -> Error {
         source: Box::new(e),
     }
     .into()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An error already placed at its time (a remesh inside the time's handling) is not placed
+    /// again: the message names the scan and the time once, bad input or failure alike.
+    #[test]
+    fn an_error_is_placed_at_its_time_once() {
+        let causes = || [TrackError::EmptySegmentation, TrackError::TruthEmpty];
+        for (a, b) in causes().into_iter().zip(causes()) {
+            let once = at_time(Error::from(a), 1, "scan_t1.png").to_string();
+            let twice = at_time(at_time(Error::from(b), 1, "scan_t1.png"), 1, "scan_t1.png");
+            let text = twice.to_string();
+            assert_eq!(text, once);
+            assert_eq!(text.matches("scan_t1.png").count(), 1, "{text}");
+            assert_eq!(text.matches("time 1").count(), 1, "{text}");
+        }
+        let failed = || Error::Failed("halvings exhausted".into());
+        let once = at_time(failed(), 2, "s.png").to_string();
+        let twice = at_time(at_time(failed(), 2, "s.png"), 2, "s.png");
+        assert_eq!(twice.to_string(), once);
+        assert_eq!(twice.exit_code(), 1);
+    }
 }
