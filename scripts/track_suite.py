@@ -30,10 +30,12 @@ It prints one row per (phantom, time) with PASS/FAIL against the acceptance and 
 
 Sets: "shipped" (the shipped 2D and 3D series, regenerated with partial-volume rims),
 "development" (slices z = +14, +18 mm and the 3D crop, settings dev-*) and "held-out" (slices
-z = +10, +24 mm and the 3D crop, settings held-*), different slices and settings.
+z = +10, +24 mm and the 3D crop, settings held-*), different slices and settings; "held-out-2"
+(slices z = +6, +16, +26 mm, settings held2-*), added once the first sets had been looked at,
+for a report on data nobody tuned to.
 
 Run: .venv/bin/python scripts/track_suite.py [--ventrack PATH] [--out DIR] [--quick]
-     [--seeds 1,2] [--set development|held-out|shipped] [--timeout S]
+     [--seeds 1,2] [--set development|held-out|held-out-2|shipped] [--timeout S]
 Needs numpy, scipy, scikit-image, vtk (scripts/requirements.txt).
 """
 
@@ -74,6 +76,13 @@ SETTINGS = {
     "--septum {septum} --noise mr --sigma 6",
     "held-3d": "--times 4 --enlarge 1.5 --shrink 1 --brain-growth 0 --collapse {collapse_left} "
     "--noise mr --sigma 6",
+    # held out, second set: slices and settings added after the tracking work of the first
+    # sets was done, run only to report
+    "held2-shrink-septum": "--times 4 --enlarge 2.2 --shrink 1.8 --septum {septum} --noise ct "
+    "--sigma 7",
+    "held2-collapse": "--times 4 --enlarge 2 --shrink 1.3 --collapse {collapse_posterior_right} "
+    "--noise mr --sigma 5",
+    "held2-shrink": "--times 4 --enlarge 2.8 --shrink 2.2 --noise mr --sigma 4",
 }
 
 # (name, set, base image, base mask, setting); base paths relative to data/.
@@ -97,6 +106,12 @@ PHANTOMS = [
      "held-collapse"),
     ("held-3d-crop", "held-out", "mni_ventricles_crop.nii.gz",
      "mni_ventricles_crop_ventricles.nii.gz", "held-3d"),
+    ("held2-z6-septum", "held-out-2", "mni_axial_z6.png", "mni_axial_z6_ventricles.png",
+     "held2-shrink-septum"),
+    ("held2-z16-collapse", "held-out-2", "mni_axial_z16.png", "mni_axial_z16_ventricles.png",
+     "held2-collapse"),
+    ("held2-z26-shrink", "held-out-2", "mni_axial_z26.png", "mni_axial_z26_ventricles.png",
+     "held2-shrink"),
 ]
 QUICK = ["dev-z14-shrink", "held-z10-collapse"]
 
@@ -633,7 +648,7 @@ def main():
     ap.add_argument("--out", default=os.path.join(tempfile.gettempdir(), "ventrack-suite"))
     ap.add_argument("--quick", action="store_true", help="two 2D phantoms only")
     ap.add_argument("--seeds", default="1", help="comma-separated noise seeds")
-    ap.add_argument("--set", default="", help="only this set (shipped, development, held-out)")
+    ap.add_argument("--set", default="", help="only this set (shipped, development, held-out, held-out-2)")
     ap.add_argument("--only", default="", help="comma-separated phantom names")
     ap.add_argument("--timeout", type=float, default=900.0, help="seconds per ventrack call")
     a = ap.parse_args()
@@ -661,7 +676,7 @@ def main():
         took = f"{secs:.1f} s" if secs is not None else "-"
         print(f"  {name:<28} {group:<11} exit {info['code']} in {took}: {info['msg'][:160]}")
     print("\nsummary:")
-    for group in ("shipped", "development", "held-out"):
+    for group in ("shipped", "development", "held-out", "held-out-2"):
         rows = [r for r in all_rows if r["group"] == group]
         if not rows:
             continue
