@@ -129,6 +129,8 @@ impl Mesher<3> for Dim<3> {
 
 #[cfg(test)]
 mod tests {
+    use super::super::track::initial_mesh;
+    use super::super::Scan;
     use super::*;
     use crate::image::Volume;
 
@@ -211,5 +213,46 @@ mod tests {
                 || block(p, [12.0, 5.0, 5.0], [18.0, 13.0, 13.0])
         });
         assert_eq!(components(&t0), (3, 3));
+    }
+
+    /// Two balls joined by a staircase neck, face-connected voxels along the diagonal `x = y`
+    /// (a thin horn seen obliquely): the lattice of one voxel pinches the neck (measured: 3
+    /// boundary components for the segmentation's 2), half a voxel keeps it.
+    fn staircase_neck() -> Segmented {
+        let ball = |p: [f64; 3], c: [f64; 3]| {
+            (0..3).map(|a| (p[a] - c[a]).powi(2)).sum::<f64>().sqrt() < 3.5
+        };
+        scan([30, 30, 24], |p| {
+            let (i, j) = (p[0] as i64, p[1] as i64);
+            let stair = (9..=21).contains(&i) && (j == i || j == i + 1) && p[2] as i64 == 12;
+            ball(p, [7.0, 7.5, 12.0]) || ball(p, [22.5, 22.5, 12.0]) || stair
+        })
+    }
+
+    #[test]
+    fn a_thin_neck_the_default_lattice_pinches_is_meshed_at_a_finer_one() {
+        let t0 = staircase_neck();
+        let n_seg = levelset::contour::<3>(&t0.domain, 0.0)
+            .unwrap()
+            .components()
+            .1;
+        assert_eq!(n_seg, 2);
+        let scan = Scan::<3>::new("neck.nii.gz", 0.0, t0.image.clone()).unwrap();
+        // A size the scenario sets is kept: the mismatch is refused, naming the time.
+        let mut set = TrackConfig::default();
+        set.mesh.size = Some(2.0);
+        let e = initial_mesh(&set, &scan, &t0, 3)
+            .err()
+            .expect("one voxel pinches the neck");
+        assert!(
+            e.to_string()
+                .contains("time 3: the new mesh's boundary has 3 components"),
+            "{e}"
+        );
+        assert_eq!(e.exit_code(), 2);
+        // The default size is halved until the mesh has the segmentation's components.
+        let init = initial_mesh(&TrackConfig::default(), &scan, &t0, 3).unwrap();
+        assert_eq!(init.surface.components().1, n_seg);
+        assert!(init.note.contains("halved 1 times"), "{}", init.note);
     }
 }

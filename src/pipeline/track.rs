@@ -743,10 +743,16 @@ where
     }
 }
 
+/// Times the default mesh size is halved when a mesh does not resolve the segmentation's
+/// components (a neck thinner than the lattice pinches a part in two).
+const RESOLVE_HALVINGS: u32 = 2;
+
 /// The initial mesh, its boundary checked against the segmentation's components: a lattice
-/// too coarse for a thin part splits or merges them, which is said here, at the time at
+/// too coarse for a thin part splits or merges them. With the default size, the size is
+/// halved (at most [`RESOLVE_HALVINGS`] times, said in the mesh's note) until the components
+/// agree; a size the scenario set is kept, and the mismatch is said here, at the time at
 /// fault, rather than as a change of topology at the next time.
-fn initial_mesh<const D: usize>(
+pub(super) fn initial_mesh<const D: usize>(
     config: &TrackConfig,
     scan: &Scan<D>,
     t0: &Segmented,
@@ -755,19 +761,39 @@ fn initial_mesh<const D: usize>(
 where
     Dim<D>: Dimension<D> + Contour<D> + Mesher<D>,
 {
-    let init =
-        <Dim<D> as Mesher<D>>::initial_mesh(config, t0).map_err(|e| e.in_file(&scan.name))?;
-    let n_mesh = init.surface.components().1;
     let n_seg = levelset::contour::<D>(&t0.domain, 0.0)?.components().1;
-    if n_mesh != n_seg {
-        let e = TrackError::UnresolvedComponents {
-            time,
-            mesh: n_mesh,
-            segmentation: n_seg,
-        };
-        return Err(Error::from(e).in_file(&scan.name));
+    let halvings = if config.mesh.size.is_some() {
+        0
+    } else {
+        RESOLVE_HALVINGS
+    };
+    let voxel = levelset::min_spacing(&t0.domain);
+    let mut config = config.clone();
+    let mut k = 0;
+    loop {
+        let mut init =
+            <Dim<D> as Mesher<D>>::initial_mesh(&config, t0).map_err(|e| e.in_file(&scan.name))?;
+        let n_mesh = init.surface.components().1;
+        if n_mesh == n_seg {
+            if k > 0 {
+                init.note += &format!(
+                    "; the default size {voxel:.3} left a thin part unresolved, so it was \
+                     halved {k} times"
+                );
+            }
+            return Ok(init);
+        }
+        if k == halvings {
+            let e = TrackError::UnresolvedComponents {
+                time,
+                mesh: n_mesh,
+                segmentation: n_seg,
+            };
+            return Err(Error::from(e).in_file(&scan.name));
+        }
+        k += 1;
+        config.mesh.size = Some(voxel * 0.5f64.powi(k as i32));
     }
-    Ok(init)
 }
 
 /// The state at the first time: every prescribed vertex needs a surface point.
