@@ -120,6 +120,28 @@ pub enum TrackError {
         /// A point near one of them.
         near: [f64; 3],
     },
+    /// A ventricle component that touches the outer boundary (the box, the brain mask or the
+    /// image border): the mesh would join the two surfaces and lose the ventricle's volume.
+    #[error(
+        "ventricle component {component} of {components} ({voxels} voxels) touches {outer} at \
+         voxel ({}, {}, {}): the ventricles reach the outside of the meshed domain, so the mesh \
+         would join their surface to the outer one and lose their volume; {remedy}",
+        .voxel[0], .voxel[1], .voxel[2]
+    )]
+    VentricleTouchesOuter {
+        /// The component (1-based, face-connected, numbered in storage order).
+        component: usize,
+        /// Components of the ventricle segmentation.
+        components: usize,
+        /// The component's voxel count.
+        voxels: usize,
+        /// The first voxel of it (storage order) that touches the outside.
+        voxel: [usize; 3],
+        /// What it touches, in words.
+        outer: String,
+        /// What to change.
+        remedy: String,
+    },
     /// An initial mesh that merges or splits the segmentation's thin parts.
     #[error(
         "time {time}: the {} mesh's boundary has {mesh} components but the segmentation's has \

@@ -18,6 +18,7 @@ mod folder;
 mod initial;
 mod measures;
 mod prepare;
+mod reach;
 mod resume;
 mod scan;
 mod scenario;

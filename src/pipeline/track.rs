@@ -23,6 +23,7 @@ use std::cell::RefCell;
 
 use super::events::{identities, Identity};
 use super::initial::{InitialMesh, Mesher};
+use super::reach;
 use super::scan::{level_set_measure, segment_all};
 use super::sink::{Checkpoint, Reached, Restart, Sink, Start, Step};
 use super::truth::truth_distance;
@@ -71,7 +72,8 @@ where
     Dim<D>: Dimension<D> + Contour<D> + Mesher<D>,
 {
     check_scans(scans)?;
-    let (segmented, seg_error) = segment_all(scans, config, sink);
+    let (segmented, seg_error) =
+        reach::refuse_reaching(scans, config, segment_all(scans, config, sink));
     if segmented.is_empty() {
         if let Some(e) = seg_error {
             return Err(e);
