@@ -4,6 +4,7 @@
 mod common;
 
 mod adapt_boundary;
+mod bids_phantom;
 mod boundary_cli;
 mod carry;
 mod cli_fixes;
@@ -26,6 +27,7 @@ mod mesh_cli;
 mod mesh_surface;
 mod meshing_surfaces;
 mod pipeline;
+mod reach_box;
 mod reference_meshes;
 mod remesh_quality;
 mod reproducible;
