@@ -16,7 +16,7 @@ pub use error::BidsError;
 pub use group::group;
 pub use names::{is_bids_name, session_file, subject_file, DESC};
 pub use participant::{participant, scenario, staging};
-pub use phantom::{write_phantom_dataset, PhantomDataset};
+pub use phantom::{write_phantom_dataset, PhantomDataset, MARGIN, MAX_SIDE, PAD};
 pub use volumes::{to_table, ventricle_volumes, VolumeRow, COLUMNS};
 
 use crate::io::{self, Table};
