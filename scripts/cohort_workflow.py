@@ -21,6 +21,9 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 VENTRACK = os.environ.get("VENTRACK", str(REPO / "target" / "release" / "ventrack"))
+# Snakemake runs in a temporary folder: a relative path names the binary from here.
+if os.sep in VENTRACK:
+    VENTRACK = str(Path(VENTRACK).resolve())
 SNAKEMAKE = [sys.executable, "-m", "snakemake"]
 # sub-<label>[_<key>-<value>...]_<suffix>.<extension>
 BIDS_NAME = re.compile(r"^sub-[A-Za-z0-9]+(_[A-Za-z0-9]+-[A-Za-z0-9]+)*_[A-Za-z0-9]+\.[a-z.]+$")
@@ -60,19 +63,30 @@ def check_volumes(root, out):
     for t in root.glob("derivatives/truth/sub-*/sub-*_desc-ventricles_volumes.tsv"):
         for r in read_tsv(t):
             truth[(r["participant_id"], r["session_id"])] = float(r["volume_ml"])
-    tracked = {}
+    tracked, segmented = {}, {}
     for r in read_tsv(out / "group" / "volumes.tsv"):
         key = (r["participant_id"], r["session_id"])
         tracked[key] = tracked.get(key, 0.0) + float(r["volume_ml"])
+        segmented[key] = segmented.get(key, 0.0) + float(r["segmented_ml"])
     assert set(tracked) == set(truth), f"sessions {sorted(tracked)} vs truth {sorted(truth)}"
     worst = 0.0
     for key, v in sorted(tracked.items()):
         err = (v - truth[key]) / truth[key]
-        print(f"  {key[0]} {key[1]}: mesh {v:.3f} mL, truth {truth[key]:.3f} mL ({100 * err:+.2f}%)")
+        seg = (segmented[key] - truth[key]) / truth[key]
+        print(f"  {key[0]} {key[1]}: mesh {v:.3f} mL, truth {truth[key]:.3f} mL ({100 * err:+.2f}%); "
+              f"segmentation {segmented[key]:.3f} mL ({100 * seg:+.2f}%)")
         worst = max(worst, abs(err))
     ok = worst <= 0.03
     print(f"  worst volume error {100 * worst:.2f}%: {'PASS' if ok else 'FAIL'} (target 3%)")
     return ok
+
+
+def print_subject_times(work):
+    """Each subject's wall time, from the participant rule's Snakemake benchmark."""
+    for b in sorted((work / "benchmarks").glob("sub-*.tsv")):
+        row = read_tsv(b)[0]
+        print(f"  {b.stem}: {float(row['s']):.1f} s wall, {float(row['cpu_time']):.1f} s CPU, "
+              f"max RSS {row['max_rss']} MB")
 
 
 def main():
@@ -86,6 +100,7 @@ def main():
         wall = time.time() - start
         assert r.returncode == 0, r.stdout + r.stderr
         print(f"cohort of 3 subjects x 3 sessions: {wall:.1f} s wall on 2 cores")
+        print_subject_times(work)
         check_names(out)
         volumes_ok = check_volumes(root, out)
         # The SLURM profile is valid (a dry run plans the same jobs).
@@ -104,14 +119,23 @@ def main():
         planned = re.findall(r"wildcards: subject=(\w+)", text)
         rules = re.findall(r"^rule (\w+):", text, flags=re.M)
         assert planned == ["02"] and sorted(rules) == ["all", "group", "participant"], text
-        # A broken subject fails alone: the others complete.
+        # A broken subject fails alone: the others complete. Two good subjects run again with
+        # it (three jobs on two cores: one starts after another ended), sub-01 stays done.
         shutil.copytree(root / "sub-01", root / "sub-04")
         for p in sorted((root / "sub-04").rglob("sub-01*")):
             p.rename(p.with_name(p.name.replace("sub-01", "sub-04")))
         next((root / "sub-04").glob("ses-02/anat/*_T1w.nii.gz")).write_bytes(b"not a NIfTI")
-        shutil.rmtree(out)
+        for sub in ("sub-02", "sub-03"):
+            shutil.rmtree(out / sub)
+        (out / "group" / "volumes.tsv").unlink()
+        start = time.time()
         r = snakemake(work, config)
+        print(f"run with a broken subject (sub-02, sub-03 again, sub-04 broken): "
+              f"{time.time() - start:.1f} s wall")
         assert r.returncode != 0, "a broken subject must fail the workflow"
+        planned = sorted(set(re.findall(r"wildcards: subject=(\w+)", r.stdout + r.stderr)))
+        assert planned == ["02", "03", "04"], r.stdout + r.stderr
+        assert not (out / "group" / "volumes.tsv").exists(), "the group ran despite a failure"
         for ok in ("01", "02", "03"):
             assert (out / f"sub-{ok}" / f"sub-{ok}_desc-ventricles_volumes.tsv").exists(), ok
         assert not (out / "sub-04" / "sub-04_desc-ventricles_volumes.tsv").exists()
