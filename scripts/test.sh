@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # The project's test command: lints, the Rust test suite in release mode, then the cross-checks
-# against the Python peers (VTK, meshio, scikit-image, Triangle, TetGen). It installs what the
-# cross-checks need into a local virtual environment (.venv) by itself. Then the Python bindings
-# (python/): a wheel built by maturin from the same release artifacts, installed into .venv, and
-# their pytest suite.
+# against the Python peers (VTK, meshio, scikit-image, Triangle, TetGen) and the cohort workflow
+# on Snakemake. It installs what they need into a local virtual environment (.venv) by itself.
+# Then the Python bindings (python/): a wheel built by maturin from the same release artifacts,
+# installed into .venv, and their pytest suite.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -31,6 +31,15 @@ for script in scripts/crosscheck_*.py; do
     status=1
   fi
 done
+# The cohort workflow end to end (Snakemake from requirements.txt) on the synthetic BIDS
+# dataset in a temporary folder: names, volumes against the truth, reruns, a broken subject.
+echo "== scripts/cohort_workflow.py"
+start=$(date +%s)
+if ! .venv/bin/python scripts/cohort_workflow.py; then
+  echo "FAILED: scripts/cohort_workflow.py"
+  status=1
+fi
+echo "cohort workflow in $(($(date +%s) - start)) s"
 echo "== Python bindings"
 wheels="$(mktemp -d)"
 start=$(date +%s)
