@@ -67,7 +67,7 @@ def check_volumes(root, out):
     for r in read_tsv(out / "group" / "volumes.tsv"):
         key = (r["participant_id"], r["session_id"])
         tracked[key] = tracked.get(key, 0.0) + float(r["volume_ml"])
-        segmented[key] = segmented.get(key, 0.0) + float(r["segmented_ml"])
+        segmented[key] = float(r["segmented_ml"])  # all components, on every row
     assert set(tracked) == set(truth), f"sessions {sorted(tracked)} vs truth {sorted(truth)}"
     worst = 0.0
     for key, v in sorted(tracked.items()):
