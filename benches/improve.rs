@@ -107,6 +107,20 @@ fn run_rule<const D: usize>(
         wall / mt,
     );
     println!("  IMR after: min/avg/rms/max/std {}", s.table_row());
+    println!("  result hash {:016x}", result_hash(&m, r.f_after));
+}
+
+/// FNV-1a over the bits of the points and of `f` after: equal hashes from two builds say they
+/// produced the same iterates.
+fn result_hash<const D: usize>(mesh: &Mesh<D>, f: f64) -> u64 {
+    let mut h = 0xcbf2_9ce4_8422_2325_u64;
+    let coords = mesh.points.iter().flat_map(|p| p.iter().copied());
+    for v in coords.chain(std::iter::once(f)) {
+        for b in v.to_bits().to_le_bytes() {
+            h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    h
 }
 
 /// A 2D mesh of about `target` vertices with its interior vertices moved at random (seeded) by
@@ -155,8 +169,8 @@ fn perturbed_disk(target: usize) -> Mesh<2> {
 /// Feasible Newton on perturbed meshes of about 5k, 20k and 50k vertices at both rules: time
 /// per iteration (median of 3 runs) and iterations.
 fn sizes() {
-    println!("| vertices | free | cells | rule | iterations | CG | f before -> after | wall s (median of 3) | s per iteration | CPU s per iteration |");
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!("| vertices | free | cells | rule | iterations | CG | f before -> after | wall s (median of 3) | s per iteration | CPU s per iteration | result hash |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for target in [5_000, 20_000, 50_000] {
         let mesh = perturbed_disk(target);
         for stop in [StoppingRule::Relative, StoppingRule::SuccessiveImprovement] {
@@ -176,13 +190,13 @@ fn sizes() {
                 if let (Some(a), Some(b)) = (c0, cpu_seconds()) {
                     cpus.push(b - a);
                 }
-                last = Some(r);
+                last = Some((r, m));
             }
             walls.sort_by(f64::total_cmp);
             cpus.sort_by(f64::total_cmp);
-            let r = last.expect("three runs");
+            let (r, m) = last.expect("three runs");
             println!(
-                "| {} | {} | {} | {stop:?} | {} | {} | {:.7} -> {:.7} | {:.4} | {:.2e} | {} |",
+                "| {} | {} | {} | {stop:?} | {} | {} | {:.7} -> {:.7} | {:.4} | {:.2e} | {} | {:016x} |",
                 mesh.n_points(),
                 r.free_vertices,
                 mesh.n_cells(),
@@ -195,7 +209,8 @@ fn sizes() {
                 cpus.get(1).map_or("n/a".to_string(), |c| format!(
                     "{:.2e}",
                     c / r.iterations.max(1) as f64
-                ))
+                )),
+                result_hash(&m, r.f_after)
             );
         }
     }

@@ -133,20 +133,21 @@ struct Group {
 }
 
 /// The Hessian over the free vertices: block CSR with `D x D` blocks, both triangles stored.
-/// The blocks on and above the diagonal are assembled from the cells; those below it are their
-/// transposes, kept apart so that they can be copied in parallel. For every objective cell, the
-/// upper block slot of each pair of its local vertices.
+/// The blocks on and above the diagonal are assembled from the cells into `upper`; `rows` then
+/// holds every block of each row by increasing column, scaled, the blocks below the diagonal
+/// the transposes of their mirrors, so that the product walks one contiguous run per row. For
+/// every objective cell, the upper block slot of each pair of its local vertices.
 struct BlockHessian<const D: usize> {
     /// Row `r`'s blocks with column `c >= r` (the diagonal first) are
-    /// `upper_start[r]..upper_start[r + 1]` of `upper_col` and `upper`.
+    /// `upper_start[r]..upper_start[r + 1]` of `upper` (unscaled sums over the cells).
     upper_start: Vec<u32>,
-    upper_col: Vec<u32>,
     upper: Vec<Jacobian<D>>,
-    /// Row `r`'s blocks with column `c < r`, likewise.
-    lower_start: Vec<u32>,
-    lower_col: Vec<u32>,
-    lower: Vec<Jacobian<D>>,
-    /// Per lower block `(r, c)`, the slot of the upper block `(c, r)`.
+    /// Row `r`'s blocks, the ones below the diagonal first, are `row_start[r]..row_start[r + 1]`
+    /// of `col` and `rows`.
+    row_start: Vec<u32>,
+    col: Vec<u32>,
+    rows: Vec<Jacobian<D>>,
+    /// Per block `(r, c)` below the diagonal, in row order, the slot of the upper block `(c, r)`.
     mirror: Vec<u32>,
     /// Per objective cell, `(D+1)^2` upper slots (`i * (D+1) + j`), `u32::MAX` where a vertex
     /// is fixed.
@@ -361,18 +362,24 @@ where
             }
         }
         let mut mirror = Vec::with_capacity(lower_col.len());
+        let mut row_start = Vec::with_capacity(nf + 1);
+        let mut col = Vec::with_capacity(lower_col.len() + upper_col.len());
+        row_start.push(0u32);
         for r in 0..nf {
             let (s, e) = (lower_start[r] as usize, lower_start[r + 1] as usize);
             mirror.extend(lower_col[s..e].iter().map(|&c| find(c, r as u32)));
+            col.extend_from_slice(&lower_col[s..e]);
+            let (s, e) = (upper_start[r] as usize, upper_start[r + 1] as usize);
+            col.extend_from_slice(&upper_col[s..e]);
+            row_start.push(col.len() as u32);
         }
         let (row_bounds, phases) = assembly_phases(obj);
         BlockHessian {
             upper: vec![Jacobian::<D>::zeros(); upper_col.len()],
-            lower: vec![Jacobian::<D>::zeros(); lower_col.len()],
+            rows: vec![Jacobian::<D>::zeros(); col.len()],
             upper_start,
-            upper_col,
-            lower_start,
-            lower_col,
+            row_start,
+            col,
             mirror,
             slots,
             row_bounds,
@@ -394,9 +401,7 @@ where
         let BlockHessian {
             upper_start,
             upper: blocks,
-            lower,
             slots,
-            mirror,
             row_bounds,
             phases,
             ..
@@ -460,17 +465,50 @@ where
         grad.par_iter_mut()
             .with_min_len(4096)
             .for_each(|g| *g *= inv_n);
-        blocks
-            .par_iter_mut()
-            .with_min_len(4096)
-            .for_each(|b| *b *= inv_n);
-        let blocks = &*blocks;
-        lower
-            .par_iter_mut()
-            .zip(mirror.par_iter())
-            .with_min_len(4096)
-            .for_each(|(b, &up)| *b = blocks[up as usize].transpose());
+        self.fill_rows(inv_n);
         Some(sum * inv_n)
+    }
+
+    /// `rows` from the assembled `upper` blocks, each scaled by `inv_n`: per row, the
+    /// transposes of the mirrors below the diagonal, then the row's upper blocks. Rows in
+    /// parallel chunks of [`CHUNK`].
+    fn fill_rows(&mut self, inv_n: f64) {
+        let BlockHessian {
+            upper_start,
+            upper,
+            row_start,
+            rows,
+            mirror,
+            ..
+        } = self;
+        let nf = row_start.len() - 1;
+        let mut parts = Vec::with_capacity(nf.div_ceil(CHUNK));
+        let mut rest = &mut rows[..];
+        for r0 in (0..nf).step_by(CHUNK) {
+            let r1 = (r0 + CHUNK).min(nf);
+            let len = (row_start[r1] - row_start[r0]) as usize;
+            let (part, tail) = std::mem::take(&mut rest).split_at_mut(len);
+            parts.push((r0, r1, part));
+            rest = tail;
+        }
+        let (upper, upper_start, row_start, mirror) =
+            (&*upper, &*upper_start, &*row_start, &*mirror);
+        parts.into_par_iter().for_each(|(r0, r1, part)| {
+            let base = row_start[r0] as usize;
+            for r in r0..r1 {
+                let (s, e) = (row_start[r] as usize, row_start[r + 1] as usize);
+                let (us, ue) = (upper_start[r] as usize, upper_start[r + 1] as usize);
+                // The blocks below the diagonal come first; `s - us` of them precede row `r`.
+                let nl = (e - s) - (ue - us);
+                let (lo, up) = part[s - base..e - base].split_at_mut(nl);
+                for (b, &m) in lo.iter_mut().zip(&mirror[s - us..s - us + nl]) {
+                    *b = (upper[m as usize] * inv_n).transpose();
+                }
+                for (b, u) in up.iter_mut().zip(&upper[us..ue]) {
+                    *b = u * inv_n;
+                }
+            }
+        });
     }
 
     /// `y = H x` and `x . y` in one pass: rows in parallel chunks of [`CHUNK`], each row's
@@ -484,15 +522,12 @@ where
             .with_min_len(CG_MIN_CHUNKS)
             .map(|(k, yc)| {
                 let r0 = k * CHUNK;
-                for (i, yr) in yc.iter_mut().enumerate() {
-                    let r = r0 + i;
-                    let row = |start: &[u32]| start[r] as usize..start[r + 1] as usize;
+                let bounds = self.row_start[r0..=r0 + yc.len()].windows(2);
+                for (yr, w) in yc.iter_mut().zip(bounds) {
+                    let (s, e) = (w[0] as usize, w[1] as usize);
                     let mut acc = Point::<D>::zeros();
-                    for k in row(&self.lower_start) {
-                        acc += self.lower[k] * x[self.lower_col[k] as usize];
-                    }
-                    for k in row(&self.upper_start) {
-                        acc += self.upper[k] * x[self.upper_col[k] as usize];
+                    for (b, &c) in self.rows[s..e].iter().zip(&self.col[s..e]) {
+                        acc += b * x[c as usize];
                     }
                     *yr = acc;
                 }
@@ -505,12 +540,14 @@ where
     /// The block-diagonal preconditioner: the inverse of each `D x D` diagonal block where it
     /// is positive definite, else the inverse of its absolute diagonal.
     fn preconditioner(&self) -> Vec<Jacobian<D>> {
-        // The diagonal block is the first upper block of its row.
-        self.upper_start[..self.upper_start.len() - 1]
-            .par_iter()
+        // The diagonal block is the first upper block of its row, after the row's lower ones.
+        (0..self.row_start.len() - 1)
+            .into_par_iter()
             .with_min_len(1024)
-            .map(|&s| {
-                let b = self.upper[s as usize];
+            .map(|r| {
+                let lower = (self.row_start[r + 1] - self.row_start[r])
+                    - (self.upper_start[r + 1] - self.upper_start[r]);
+                let b = self.rows[(self.row_start[r] + lower) as usize];
                 match b.cholesky() {
                     Some(ch) => ch.inverse(),
                     None => Jacobian::<D>::from_diagonal(&b.diagonal().map(|v| {
@@ -563,13 +600,14 @@ fn cg_update<const D: usize>(
         .enumerate()
         .with_min_len(CG_MIN_CHUNKS)
         .map(|(k, ((dc, rc), zc))| {
-            let r0 = k * CHUNK;
-            for (i, (di, ri)) in dc.iter_mut().zip(rc.iter_mut()).enumerate() {
-                *di += p[r0 + i] * alpha;
-                *ri -= w[r0 + i] * alpha;
+            let rows = k * CHUNK..k * CHUNK + dc.len();
+            let (p, w, pre) = (&p[rows.clone()], &w[rows.clone()], &pre[rows]);
+            for (((di, ri), pi), wi) in dc.iter_mut().zip(rc.iter_mut()).zip(p).zip(w) {
+                *di += pi * alpha;
+                *ri -= wi * alpha;
             }
-            for (i, (zi, ri)) in zc.iter_mut().zip(rc.iter()).enumerate() {
-                *zi = pre[r0 + i] * ri;
+            for ((zi, ri), b) in zc.iter_mut().zip(rc.iter()).zip(pre) {
+                *zi = b * ri;
             }
             (chunk_dot(rc, rc), chunk_dot(rc, zc))
         })
@@ -800,7 +838,6 @@ mod tests {
 
     /// Assembles `f`, the gradient and the blocks of `mesh` on a pool of `threads` threads.
     fn assembled(mesh: &Mesh<2>, threads: usize) -> (f64, Vec<Point<2>>, Vec<Jacobian<2>>) {
-        // The upper blocks, then the lower ones.
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
@@ -810,7 +847,7 @@ mod tests {
             let mut h = BlockHessian::<2>::new(&obj);
             let mut g = vec![Point::<2>::zeros(); obj.free.len()];
             let f = h.assemble(mesh, &obj, &mut g).unwrap();
-            (f, g, [h.upper, h.lower].concat())
+            (f, g, h.rows)
         })
     }
 
@@ -880,7 +917,7 @@ mod tests {
         let mut h = BlockHessian::<2>::new(&obj);
         let mut g = vec![Point::<2>::zeros(); obj.free.len()];
         let f0 = h.assemble(&mesh, &obj, &mut g).unwrap();
-        let (g0, u0, l0) = (g.clone(), h.upper.clone(), h.lower.clone());
+        let (g0, u0, r0) = (g.clone(), h.upper.clone(), h.rows.clone());
         // Throw a free vertex far out: some of its cells invert.
         let p = obj.free[obj.free.len() / 2] as usize;
         let saved = mesh.points[p];
@@ -889,6 +926,6 @@ mod tests {
         mesh.points[p] = saved;
         let f1 = h.assemble(&mesh, &obj, &mut g).unwrap();
         assert_eq!(f0.to_bits(), f1.to_bits());
-        assert!(g == g0 && h.upper == u0 && h.lower == l0);
+        assert!(g == g0 && h.upper == u0 && h.rows == r0);
     }
 }
