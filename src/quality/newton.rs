@@ -523,15 +523,18 @@ where
             .map(|(k, yc)| {
                 let r0 = k * CHUNK;
                 let bounds = self.row_start[r0..=r0 + yc.len()].windows(2);
-                for (yr, w) in yc.iter_mut().zip(bounds) {
+                // `x . y` in row order from -0.0, as `chunk_dot` sums it.
+                let mut xy = -0.0;
+                for ((yr, w), xr) in yc.iter_mut().zip(bounds).zip(&x[r0..]) {
                     let (s, e) = (w[0] as usize, w[1] as usize);
                     let mut acc = Point::<D>::zeros();
                     for (b, &c) in self.rows[s..e].iter().zip(&self.col[s..e]) {
                         acc += b * x[c as usize];
                     }
                     *yr = acc;
+                    xy += xr.dot(&acc);
                 }
-                chunk_dot(&x[r0..r0 + yc.len()], yc)
+                xy
             })
             .collect();
         parts.into_iter().sum()
@@ -569,7 +572,7 @@ where
 /// on it (they add the chunks in order).
 const CG_MIN_CHUNKS: usize = 4;
 
-/// `a . b` over one chunk, in order.
+/// `a . b` over one chunk, in order (from -0.0, as `Sum` for `f64` starts).
 #[inline]
 fn chunk_dot<const D: usize>(a: &[Point<D>], b: &[Point<D>]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x.dot(y)).sum()
@@ -602,14 +605,17 @@ fn cg_update<const D: usize>(
         .map(|(k, ((dc, rc), zc))| {
             let rows = k * CHUNK..k * CHUNK + dc.len();
             let (p, w, pre) = (&p[rows.clone()], &w[rows.clone()], &pre[rows]);
-            for (((di, ri), pi), wi) in dc.iter_mut().zip(rc.iter_mut()).zip(p).zip(w) {
+            // Both sums in row order from -0.0, as `chunk_dot` sums them, in the same loop.
+            let (mut rr, mut rz) = (-0.0, -0.0);
+            let rows = dc.iter_mut().zip(rc.iter_mut()).zip(zc.iter_mut());
+            for (((di, ri), zi), ((pi, wi), b)) in rows.zip(p.iter().zip(w).zip(pre)) {
                 *di += pi * alpha;
                 *ri -= wi * alpha;
+                *zi = b * *ri;
+                rr += ri.dot(ri);
+                rz += ri.dot(zi);
             }
-            for ((zi, ri), b) in zc.iter_mut().zip(rc.iter()).zip(pre) {
-                *zi = b * ri;
-            }
-            (chunk_dot(rc, rc), chunk_dot(rc, zc))
+            (rr, rz)
         })
         .collect();
     (
@@ -663,10 +669,14 @@ where
         norm_r = rr.sqrt();
         let beta = rz_new / rz;
         rz = rz_new;
-        p.par_iter_mut()
-            .with_min_len(CG_MIN_CHUNKS * CHUNK)
-            .enumerate()
-            .for_each(|(i, pi)| *pi = z[i] + *pi * beta);
+        p.par_chunks_mut(CHUNK)
+            .zip(z.par_chunks(CHUNK))
+            .with_min_len(CG_MIN_CHUNKS)
+            .for_each(|(pc, zc)| {
+                for (pi, zi) in pc.iter_mut().zip(zc) {
+                    *pi = zi + *pi * beta;
+                }
+            });
     }
     it
 }
