@@ -523,18 +523,15 @@ where
             .map(|(k, yc)| {
                 let r0 = k * CHUNK;
                 let bounds = self.row_start[r0..=r0 + yc.len()].windows(2);
-                // `x . y` in row order from -0.0, as `chunk_dot` sums it.
-                let mut xy = -0.0;
-                for ((yr, w), xr) in yc.iter_mut().zip(bounds).zip(&x[r0..]) {
+                for (yr, w) in yc.iter_mut().zip(bounds) {
                     let (s, e) = (w[0] as usize, w[1] as usize);
                     let mut acc = Point::<D>::zeros();
                     for (b, &c) in self.rows[s..e].iter().zip(&self.col[s..e]) {
                         acc += b * x[c as usize];
                     }
                     *yr = acc;
-                    xy += xr.dot(&acc);
                 }
-                xy
+                chunk_dot(&x[r0..r0 + yc.len()], yc)
             })
             .collect();
         parts.into_iter().sum()
