@@ -21,9 +21,10 @@ pub use register::{
     downsample, register, resample, RegisterParams, Registration, Transform, TransformKind,
 };
 pub use segment::{
-    brain_mask, close, components, dilate, erode, fill_holes, largest_component, mask_measure,
-    otsu, segment_ventricles, segment_ventricles_split, select_largest_inner, select_seeded,
-    split_by_seeds, threshold, Components, Connectivity, Joined, SeedParts, SegmentParams,
-    Segmentation, Side, Split, NECK_RATIO,
+    brain_mask, close, components, confine, denoised, dilate, erode, fill_holes, largest_component,
+    mask_measure, otsu, seeded_candidate, segment_filtered, segment_ventricles,
+    segment_ventricles_split, select_largest_inner, select_seeded, split_by_seeds, threshold,
+    Components, Confined, Confinement, Connectivity, Joined, Leak, LeakTest, SeedParts,
+    SegmentParams, Segmentation, Side, Split, NECK_RATIO,
 };
 pub use volume::Volume;

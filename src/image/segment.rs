@@ -9,6 +9,9 @@ use super::ImageError;
 use super::Volume;
 use crate::Result;
 
+mod leak;
+pub use leak::{confine, Confined, Leak, LeakTest};
+
 /// Which side of the threshold is inside.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Side {
@@ -461,6 +464,8 @@ pub struct Segmentation {
     pub joined: Vec<Joined>,
     /// The components the filter merged from separate parts.
     pub merged: Vec<Merged>,
+    /// What the leak test left out, when it ran.
+    pub confined: Option<Confined>,
 }
 
 /// The voxel `(i, j, k)` of flat index `p`.
@@ -786,26 +791,39 @@ fn merged_parts(out: &Volume, raw: &Volume, conn: Connectivity) -> Vec<Merged> {
 /// the image border is refused. Also says which components the filter merged from separate
 /// parts of the unfiltered threshold mask.
 pub fn segment_ventricles_split(vol: &Volume, p: &SegmentParams) -> Result<Segmentation> {
-    if p.seeds.is_empty() {
-        let (mask, threshold) = segment_ventricles(vol, p)?;
-        let merged = merged_by_filter(vol, &mask, threshold, p);
-        return Ok(Segmentation {
-            mask,
-            threshold,
-            splits: Vec::new(),
-            joined: Vec::new(),
-            merged,
-        });
+    segment_filtered(vol, &denoised(vol, p)?, p, None)
+}
+
+/// `vol` through the mean filter of `p` (itself when there is none): the first half of
+/// [`segment_ventricles_split`], apart so that a caller can time it.
+pub fn denoised(vol: &Volume, p: &SegmentParams) -> Result<Volume> {
+    match p.filter {
+        Some(k) if k != 1 => mean_filter(vol, k),
+        _ => Ok(vol.clone()),
     }
-    let filtered = match p.filter {
-        Some(k) if k != 1 => mean_filter(vol, k)?,
-        _ => vol.clone(),
-    };
+}
+
+/// The leak test of a seeded segmentation and the brain mask that confines it.
+#[derive(Debug, Clone, Copy)]
+pub struct Confinement<'a> {
+    /// The test's settings.
+    pub test: &'a LeakTest,
+    /// The brain mask (eroded by the test before use), when there is one.
+    pub brain: Option<&'a Volume>,
+}
+
+/// The threshold mask a seeded segmentation starts from (the filtered mask with the
+/// unfiltered rim), its threshold, and the unfiltered mask when there is a filter.
+pub fn seeded_candidate(
+    vol: &Volume,
+    filtered: &Volume,
+    p: &SegmentParams,
+) -> Result<(Volume, f64, Option<Volume>)> {
     let t = match p.threshold {
         Some(t) => t,
-        None => otsu(&filtered)?,
+        None => otsu(filtered)?,
     };
-    let mut m = threshold(&filtered, t, p.side)?;
+    let mut m = threshold(filtered, t, p.side)?;
     let raw = match p.filter {
         Some(k) if k > 1 => threshold(vol, t, p.side).ok(),
         _ => None,
@@ -813,6 +831,43 @@ pub fn segment_ventricles_split(vol: &Volume, p: &SegmentParams) -> Result<Segme
     if let (Some(k), Some(raw)) = (p.filter, raw.as_ref()) {
         m = unfiltered_rim(&m, raw, k / 2)?;
     }
+    Ok((m, t, raw))
+}
+
+/// [`segment_ventricles_split`] of `vol` given its `filtered` image ([`denoised`]), with the
+/// seeded region grown under the leak test of `leak` when given ([`confine`]).
+pub fn segment_filtered(
+    vol: &Volume,
+    filtered: &Volume,
+    p: &SegmentParams,
+    leak: Option<Confinement<'_>>,
+) -> Result<Segmentation> {
+    if p.seeds.is_empty() {
+        let t = match p.threshold {
+            Some(t) => t,
+            None => otsu(filtered)?,
+        };
+        let m = threshold(filtered, t, p.side)?;
+        let mask = select_largest_inner(&m, &components(&m, p.connectivity), p.keep.max(1))?;
+        let merged = merged_by_filter(vol, &mask, t, p);
+        return Ok(Segmentation {
+            mask,
+            threshold: t,
+            splits: Vec::new(),
+            joined: Vec::new(),
+            merged,
+            confined: None,
+        });
+    }
+    let (mut m, t, raw) = seeded_candidate(vol, filtered, p)?;
+    let confined = match leak.filter(|c| c.test.enabled) {
+        Some(c) => {
+            let r = confine(&m, &p.seeds, p.connectivity, c.test, c.brain)?;
+            m = r.mask.clone();
+            Some(r)
+        }
+        None => None,
+    };
     let parts = split_by_seeds(&m, p.connectivity, &p.seeds, raw.as_ref())?;
     let merged = merged_by_filter(vol, &parts.mask, t, p);
     Ok(Segmentation {
@@ -821,6 +876,7 @@ pub fn segment_ventricles_split(vol: &Volume, p: &SegmentParams) -> Result<Segme
         splits: parts.splits,
         joined: parts.joined,
         merged,
+        confined,
     })
 }
 
