@@ -1,6 +1,7 @@
 //! The settings of a tracking run, one type per concept: the scenario file's sections and the
 //! library's [`TrackConfig`] are the same types, so a default lives in one place.
 
+use crate::image::LeakTest;
 use crate::meshing::RegionMode;
 use crate::quality::ImproveOptions;
 use crate::warp::WarpOptions;
@@ -20,6 +21,8 @@ pub struct TrackConfig {
     pub warp: WarpOptions,
     /// Mesh quality improvement after each step.
     pub improve: ImproveOptions,
+    /// The leak test of the seeded segmentations.
+    pub leak: LeakTest,
 }
 
 /// How the boundaries are found.

@@ -21,6 +21,7 @@ mod prepare;
 mod resume;
 mod scan;
 mod scenario;
+mod seeds;
 mod sink;
 mod track;
 mod truth;
@@ -67,6 +68,8 @@ pub struct RunSummary {
 /// Runs a scenario into its output folder. Every input is read and checked before the folder
 /// is touched.
 pub fn run(s: &Scenario, opts: &RunOptions) -> Result<RunSummary> {
+    crate::report::profile::start();
+    crate::report::profile::switch(crate::report::profile::Stage::Read);
     match prepare(s)? {
         Scans::D2(scans) => run_d(s, &scans, opts),
         Scans::D3(scans) => run_d(s, &scans, opts),
@@ -83,6 +86,10 @@ where
         &format!("ventrack run '{}': {} scans, {D}D", s.name, scans.len()),
     );
     let tracking = track(scans, &s.config(), &mut folder)?;
+    if let Some(p) = crate::report::profile::take() {
+        let md = crate::report::profile::markdown(&p);
+        crate::report::profile::append(&folder.path().join("report.md"), &md)?;
+    }
     let rec = tracking.record;
     // A finished run has reached every time, the first included.
     let quality = |r: Option<&crate::io::record::TimeRow>| r.map(|r| r.quality.clone());

@@ -120,8 +120,11 @@ pub fn segment_all<const D: usize>(
 ) -> (Vec<Segmented>, Option<Error>) {
     let mut out: Vec<Segmented> = Vec::with_capacity(scans.len());
     for (t, scan) in scans.iter().enumerate() {
-        let s = register(scans, t, config, sink)
-            .and_then(|image| segment_one(scan, image, t, &out, config, sink));
+        crate::report::profile::switch(crate::report::profile::Stage::Register);
+        let s = register(scans, t, config, sink).and_then(|image| {
+            let scan = super::seeds::inherit(scans, t, &image.0, &out, sink)?;
+            segment_one(&scan, image, t, &out, config, sink)
+        });
         match s {
             Ok(s) => out.push(s),
             Err(e) => return (out, Some(super::track::at_time(e, t, &scan.name))),
@@ -165,7 +168,7 @@ fn segment_one<const D: usize>(
     sink: &mut dyn Sink<D>,
 ) -> Result<Segmented> {
     sink.stage(&format!("segmenting {}", scan.name));
-    let seg = image::segment_ventricles_split(&img, &scan.segmentation)?;
+    let seg = super::seeds::segment(scan, &img, t, before, config, sink)?;
     super::events::note_segmentation(t, scan, &seg, sink);
     let preserve = config.boundary.topology == Topology::Preserve;
     let (ventricles, threshold) = match before.last() {

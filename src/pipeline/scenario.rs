@@ -3,6 +3,7 @@
 //! the library and the command line share their defaults.
 
 use super::{BoundaryConfig, MeshConfig, TrackConfig, TrackError};
+use crate::image::LeakTest;
 use crate::quality::ImproveOptions;
 use crate::warp::WarpOptions;
 use crate::{Error, Result};
@@ -40,6 +41,9 @@ pub struct Scenario {
     /// Mesh quality improvement after each step.
     #[serde(default)]
     pub improve: ImproveOptions,
+    /// The leak test of the seeded segmentations.
+    #[serde(default)]
+    pub leak: LeakTest,
     /// The file and the line of each field, for the checks that need the images.
     #[serde(skip)]
     pub(crate) origin: Origin,
@@ -133,6 +137,7 @@ impl Scenario {
             mesh: self.mesh.clone(),
             warp: self.warp,
             improve: self.improve,
+            leak: self.leak,
         }
     }
 

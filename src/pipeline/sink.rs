@@ -127,6 +127,11 @@ pub trait Sink<const D: usize> {
     fn note(&mut self, line: &str);
     /// The stage now running, for a progress display.
     fn stage(&mut self, _what: &str) {}
+    /// A scan's segmentation: where its seeds came from and what the leak test left out, for
+    /// the log and the report (by default a note).
+    fn segmentation(&mut self, line: &str) {
+        self.note(line);
+    }
     /// Every scan after segmentation and level sets.
     fn scans(&mut self, _scans: &[Scan<D>], _segmented: &[Segmented]) -> Result<()> {
         Ok(())

@@ -31,6 +31,7 @@ mod remesh_quality;
 mod reproducible;
 mod resume;
 mod seed_parts;
+mod seeds_first;
 mod topology;
 mod track;
 mod tracking;

@@ -123,6 +123,7 @@ pub(super) fn check(s: &Scenario, lines: &Lines) -> Result<(), TrackError> {
     };
     check_scans(s, &mut r);
     check_sections(s, &mut r);
+    check_leak(s, &mut r);
     r.broken.map_or(Ok(()), Err)
 }
 
@@ -255,4 +256,20 @@ fn check_sections(s: &Scenario, r: &mut Rules) {
         "a finite number",
         ps,
     );
+}
+
+/// The `[leak]` section: a positive fraction, a neck from 1 to 100 voxels, an erosion of at
+/// most 100 voxels.
+fn check_leak(s: &Scenario, r: &mut Rules) {
+    let l = &s.leak;
+    r.rule(
+        positive(l.fraction),
+        "leak.fraction",
+        "positive and finite",
+        l.fraction,
+    );
+    let ok = l.neck.is_finite() && (1.0..=100.0).contains(&l.neck);
+    r.rule(ok, "leak.neck", "from 1 to 100 voxels", l.neck);
+    let e = l.brain_erosion;
+    r.rule(e <= 100, "leak.brain_erosion", "at most 100 voxels", e);
 }
