@@ -26,6 +26,7 @@ use crate::image::{mask_measure, Volume};
 use crate::io::record::{write_record, InputChecksum, Provenance, Record, VolumeRow};
 use crate::io::{self, Fields, NiftiCopy, VtiArray, WorldFrame};
 use crate::quality::cell_qualities;
+use crate::report::profile::{self, Stage};
 use crate::report::ScanView;
 use crate::{Error, Result};
 
@@ -77,6 +78,8 @@ pub struct OutputFolder {
     /// The checkpoints to resume from, until the run asks for them.
     pending: Option<Pending>,
     stop_after: Option<StopAfter>,
+    /// Every scan's seeds and what the leak test left out, for the report.
+    segmentation: Vec<String>,
 }
 
 impl OutputFolder {
@@ -113,6 +116,7 @@ impl OutputFolder {
             first: None,
             pending,
             stop_after: opts.stop_after,
+            segmentation: Vec::new(),
         })
     }
 
@@ -320,7 +324,13 @@ where
         self.log.bar.set_message(what.to_string());
     }
 
+    fn segmentation(&mut self, line: &str) {
+        self.log.line(line);
+        self.segmentation.push(line.to_string());
+    }
+
     fn scans(&mut self, scans: &[Scan<D>], segmented: &[Segmented]) -> Result<()> {
+        let _clock = profile::enter(Stage::Write);
         // A resumed run's folder has them already (written before its first complete time).
         let resuming = self.pending.is_some();
         let mut series = Vec::new();
@@ -352,6 +362,7 @@ where
     }
 
     fn initial(&mut self, s: &Start<'_, D>) -> Result<()> {
+        let _clock = profile::enter(Stage::Write);
         let name = "steps/step_0000.vtu".to_string();
         self.write_mesh(&name, s.mesh, &s.mesh.points, s.time, (s.ids, 0))?;
         self.lists.series.push((s.time, name.clone()));
@@ -371,6 +382,7 @@ where
     }
 
     fn step(&mut self, s: &Step<'_, D>) -> Result<()> {
+        let _clock = profile::enter(Stage::Write);
         let g = s.number;
         let raw_name = format!("steps/deformed_{g:04}.vtu");
         let name = format!("steps/step_{g:04}.vtu");
@@ -387,6 +399,7 @@ where
     }
 
     fn time(&mut self, r: &Reached<'_, D>) -> Result<()> {
+        let _clock = profile::enter(Stage::Write);
         let t = r.index;
         // The mesh at a scan time is the last improved step's: list that file, no copy.
         let close = |a: f64| (a - r.time).abs() <= 1e-9 * r.time.abs().max(1.0);
@@ -437,10 +450,12 @@ where
     }
 
     fn record(&mut self, record: &Record) -> Result<()> {
+        let _clock = profile::enter(Stage::Write);
         self.write_record(record)
     }
 
     fn checkpoint(&mut self, c: &Checkpoint<'_, D>) -> Result<()> {
+        let _clock = profile::enter(Stage::Write);
         self.write_checkpoint(c)
     }
 
@@ -449,11 +464,15 @@ where
     }
 
     fn finish(&mut self, record: &Record) -> Result<()> {
+        let _clock = profile::enter(Stage::Write);
         if record.failure.is_none() {
             histograms(&self.out.join("figures/quality_histograms.png"), record)?;
         }
         // The report of whatever was done, also after a failure.
         self.write_record(record)?;
+        let lines: Vec<String> = self.segmentation.iter().map(|l| format!("- {l}")).collect();
+        let section = format!("## Segmentation\n\n{}\n", lines.join("\n"));
+        profile::append(&self.out.join("report.md"), &section)?;
         if record.failure.is_none() {
             remove_checkpoints(&self.out, record.times.len())?;
             self.log.line(&format!(

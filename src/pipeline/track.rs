@@ -35,6 +35,7 @@ use crate::image::{self, Connectivity};
 use crate::io::record::{Record, StepRow, TimeRow};
 use crate::levelset::{self, Contour, Topology};
 use crate::quality::{ImproveReport, QualityStats, StepRecord};
+use crate::report::profile::{self, Stage};
 use crate::warp::{self, Partition, StepInfo, WarpOptions};
 use crate::{Error, Result};
 
@@ -282,6 +283,7 @@ where
     /// The initial mesh of the first time, checked against the segmentation.
     fn start(&mut self, sink: &mut dyn Sink<D>) -> Result<Current<D>> {
         sink.stage("initial mesh");
+        profile::switch(Stage::Mesh);
         let (scan, t0) = (&self.scans[0], &self.segmented[0]);
         let init = initial_mesh::<D>(self.config, scan, t0, 0)?;
         sink.note(&init.note);
@@ -323,6 +325,7 @@ where
             return self.remesh(t, now, &why, sink);
         }
         sink.stage(&format!("correspondence to time {t}"));
+        profile::switch(Stage::Correspondence);
         let c = match self.carry(t, &now.boundary) {
             Ok(c) => c,
             Err(Error::Boundary(b)) if is_event(&b) => {
@@ -339,6 +342,7 @@ where
             c.movement.iter().copied().fold(0.0, f64::max)
         ));
         sink.stage(&format!("warp to time {t}"));
+        profile::switch(Stage::Warp);
         let (rows, result) = self.warp(t, now, &c.checkpoints, sink);
         for r in rows.iter().filter(|r| r.halvings > 0) {
             sink.note(&format!(
@@ -400,7 +404,9 @@ where
             return Ok((previous, None));
         }
         let raw = mesh.clone();
+        let clock = profile::enter(Stage::Improve);
         let improved = self.config.improve.improver().improve(&mut mesh)?;
+        drop(clock);
         let (surface, vertex_of) = adapt::adapted_boundary(&mesh, &ids, &now.boundary, &old_ids)?;
         let prev = Surface {
             points: vertex_of.iter().map(|&v| before[v as usize]).collect(),
@@ -495,6 +501,7 @@ where
     ) -> Result<()> {
         let (scan, d) = (&self.scans[t], &self.segmented[t]);
         sink.stage(&format!("remesh at time {t}"));
+        profile::switch(Stage::Mesh);
         let init =
             initial_mesh::<D>(self.config, scan, d, t).map_err(|e| at_time(e, t, &scan.name))?;
         let old = Tracked {
@@ -507,7 +514,9 @@ where
         let note = init.note.clone();
         let raw = init.mesh.clone();
         let mut next = current(init)?;
+        let clock = profile::enter(Stage::Improve);
         let improved = self.config.improve.improver().improve(&mut next.mesh)?;
+        drop(clock);
         next.generation = now.generation + 1;
         next.steps = now.steps + 1;
         next.initial_points = tr.initial_points;
@@ -668,6 +677,7 @@ where
         // What the improvement did at a step, handed from the hook to the observer.
         let improved: RefCell<Option<ImproveReport>> = RefCell::new(None);
         let mut hook = |mesh: &mut Mesh<D>, _: &StepInfo| -> Result<()> {
+            let _clock = profile::enter(Stage::Improve);
             *improved.borrow_mut() = Some(improver.improve(mesh)?);
             Ok(())
         };

@@ -15,6 +15,7 @@
 
 mod curves;
 mod cuts;
+pub mod profile;
 mod slices;
 pub use curves::{curves, Curve, Dash};
 pub use cuts::{cut_mesh, cut_surface, CutPolygon, Plane};

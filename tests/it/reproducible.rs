@@ -1,6 +1,8 @@
 //! Reproducibility: the same scenario run twice gives the same files, byte for byte, except the
 //! fields that name the run (the command line and the resolved settings' output folder, in
-//! `report.md` and `quality.json`). And no DICOM patient tag reaches an output.
+//! `report.md` and `quality.json`) and the wall-clock time per stage (`report.md`'s last
+//! section, `ventrack::report::profile::SECTION`, which is cut off before comparing and
+//! checked to be last). And no DICOM patient tag reaches an output.
 
 use std::collections::BTreeMap;
 use std::io::Read;
@@ -54,7 +56,7 @@ fn twice(scenario: &Path, dir: &Path) -> BTreeMap<String, Vec<u8>> {
     let (a, b) = (dir.join("run_a"), dir.join("run_b"));
     run(scenario, &a);
     run(scenario, &b);
-    let (fa, fb) = (files(&a), files(&b));
+    let (fa, fb) = (without_timings(files(&a)), without_timings(files(&b)));
     assert_eq!(
         fa.keys().collect::<Vec<_>>(),
         fb.keys().collect::<Vec<_>>(),
@@ -79,6 +81,24 @@ fn twice(scenario: &Path, dir: &Path) -> BTreeMap<String, Vec<u8>> {
         );
     }
     fa
+}
+
+/// The files with `report.md` cut before its time per stage, which must be its last section
+/// (timings are never compared; everything before them is).
+fn without_timings(mut files: BTreeMap<String, Vec<u8>>) -> BTreeMap<String, Vec<u8>> {
+    let section = ventrack::report::profile::SECTION;
+    if let Some(report) = files.get_mut("report.md") {
+        let text = String::from_utf8(report.clone()).unwrap();
+        let at = text
+            .find(section)
+            .expect("report.md has its time per stage");
+        assert!(
+            !text[at + section.len()..].contains("\n## "),
+            "the time per stage is not report.md's last section"
+        );
+        report.truncate(at);
+    }
+    files
 }
 
 /// `text` with every `from` replaced by `to`.
