@@ -3,8 +3,10 @@
 //! same series seeded at every time (2D and 3D), and the log says where each scan's seeds
 //! came from. A scan's own seeds still override.
 
+use ventrack::geometry::{Dim, Dimension};
 use ventrack::image::Volume;
-use ventrack::pipeline::{track, Scan, Segmented, Sink, TrackConfig};
+use ventrack::levelset::Contour;
+use ventrack::pipeline::{track, Mesher, Scan, Segmented, Sink, TrackConfig};
 
 /// A head of `n` voxels a side (`depth` 1 in 2D): tissue (100) in a disc or ball of radius
 /// `0.45 n`, air (0) outside, dark (10) in the balls `(centre x, radius)` on the x axis.
@@ -67,7 +69,10 @@ impl<const D: usize> Sink<D> for Masks {
 }
 
 /// The ventricle masks of the series with the seeds of `seeded` times only.
-fn masks<const D: usize>(n: usize, depth: usize, seeded: &[usize]) -> Masks {
+fn masks<const D: usize>(n: usize, depth: usize, seeded: &[usize], config: &TrackConfig) -> Masks
+where
+    Dim<D>: Dimension<D> + Contour<D> + Mesher<D>,
+{
     let (images, seeds) = series(n, depth);
     let scans: Vec<Scan<D>> = images
         .into_iter()
@@ -83,7 +88,7 @@ fn masks<const D: usize>(n: usize, depth: usize, seeded: &[usize]) -> Masks {
         })
         .collect();
     let mut sink = Masks::default();
-    assert!(track(&scans, &TrackConfig::default(), &mut sink).is_err());
+    assert!(track(&scans, config, &mut sink).is_err());
     assert_eq!(sink.ventricles.len(), 3, "{:?}", sink.notes);
     sink
 }
@@ -92,9 +97,24 @@ fn inside(m: &Volume) -> usize {
     m.data.iter().filter(|&&v| v > 0.0).count()
 }
 
-fn same_components<const D: usize>(n: usize, depth: usize) {
-    let every = masks::<D>(n, depth, &[0, 1, 2]);
-    let first = masks::<D>(n, depth, &[0]);
+fn same_components<const D: usize>(n: usize, depth: usize)
+where
+    Dim<D>: Dimension<D> + Contour<D> + Mesher<D>,
+{
+    // With the leak test off (the default) and on.
+    for leak in [false, true] {
+        let mut config = TrackConfig::default();
+        config.leak.enabled = leak;
+        same_components_with::<D>(n, depth, &config);
+    }
+}
+
+fn same_components_with<const D: usize>(n: usize, depth: usize, config: &TrackConfig)
+where
+    Dim<D>: Dimension<D> + Contour<D> + Mesher<D>,
+{
+    let every = masks::<D>(n, depth, &[0, 1, 2], config);
+    let first = masks::<D>(n, depth, &[0], config);
     for t in 0..3 {
         assert!(inside(&every.ventricles[t]) > 0);
         assert_eq!(
@@ -162,7 +182,7 @@ fn a_scan_s_own_seeds_override_the_previous_time_s() {
         .collect();
     let mut sink = Masks::default();
     assert!(track(&scans, &TrackConfig::default(), &mut sink).is_err());
-    let all = masks::<2>(64, 1, &[0, 1, 2]);
+    let all = masks::<2>(64, 1, &[0, 1, 2], &TrackConfig::default());
     for t in 1..3 {
         let n = inside(&sink.ventricles[t]);
         assert!(

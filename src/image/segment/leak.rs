@@ -23,7 +23,8 @@ use crate::Result;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct LeakTest {
-    /// Run the test on seeded segmentations.
+    /// Run the test on seeded segmentations (off by default: on the acceptance suite's 3D
+    /// crop it left parts of the ventricles out; see the report's Segmentation section).
     pub enabled: bool,
     /// The largest part of the region (as a fraction of its voxels) that one growth step
     /// through a neck may add.
@@ -40,7 +41,7 @@ pub struct LeakTest {
 impl Default for LeakTest {
     fn default() -> Self {
         LeakTest {
-            enabled: true,
+            enabled: false,
             fraction: 0.5,
             neck: 2.0,
             brain_erosion: 2,
@@ -148,8 +149,10 @@ fn seeded_voxels(like: &Volume, on: &[bool], seeds: &[usize], conn: Connectivity
 }
 
 /// Every voxel of `on` labelled with its geodesically nearest core (breadth first, within
-/// `on`): the cores are the components of the voxels deeper than `deep`, and each seed voxel
-/// that is not in one is a core of its own. 0 where no core is reachable.
+/// `on`): the cores are the components of the voxels deeper than `deep`, joined by faces,
+/// edges and corners (cores that touch diagonally meet without a neck). A seed that no core
+/// reaches (in a part of `on` too thin for one) floods its part as a basin of its own. 0
+/// where nothing is reachable.
 fn basins(
     like: &Volume,
     on: &[bool],
@@ -164,25 +167,38 @@ fn basins(
             .map(|(&c, &d)| f32::from(u8::from(c && d > deep)))
             .collect(),
     );
-    let mut label = components(&core, conn).labels;
+    let mut label = components(&core, Connectivity::Full).labels;
+    let offsets = conn.offsets(like.is_2d());
+    let cores: Vec<usize> = (0..label.len()).filter(|&p| label[p] > 0).collect();
+    flood(like.dims, on, &offsets, &mut label, cores);
     let mut next = label.iter().copied().max().unwrap_or(0);
     for &p in seeds {
         if label[p] == 0 {
             next += 1;
             label[p] = next;
+            flood(like.dims, on, &offsets, &mut label, vec![p]);
         }
     }
-    let mut queue: VecDeque<usize> = (0..label.len()).filter(|&p| label[p] > 0).collect();
-    let offsets = conn.offsets(like.is_2d());
+    label
+}
+
+/// Breadth-first flood of the unlabelled voxels of `on` from the labelled voxels `from`.
+fn flood(
+    dims: [usize; 3],
+    on: &[bool],
+    offsets: &[[isize; 3]],
+    label: &mut [u32],
+    from: Vec<usize>,
+) {
+    let mut queue = VecDeque::from(from);
     while let Some(p) = queue.pop_front() {
-        for q in neighbours_of(like.dims, p, &offsets) {
+        for q in neighbours_of(dims, p, offsets) {
             if on[q] && label[q] == 0 {
                 label[q] = label[p];
                 queue.push_back(q);
             }
         }
     }
-    label
 }
 
 /// The in-grid neighbours of voxel `p` at `offsets`.
@@ -201,6 +217,10 @@ fn neighbours_of<'a>(
         Some(x + dims[0] * (y + dims[1] * z))
     })
 }
+
+/// The growth steps out of a region, by the root of the set of basins each would add: its
+/// voxels, and the width and region-side voxel of its widest contact with the region.
+type Steps = HashMap<u32, (usize, f64, usize)>;
 
 /// The basins as a graph: their sizes (index = label, 0 unused) and, for every pair that
 /// touches, the widest contact (width, the voxel on the lower label's side, the other voxel).
@@ -275,7 +295,7 @@ impl Graph {
     /// The sets of basins outside `region` joined by contacts outside it, and for each set
     /// that touches the region (by its root): its voxels and the widest contact with the
     /// region (width, the region's voxel).
-    fn beyond(&self, region: &[bool]) -> (UnionFind, HashMap<u32, (usize, f64, usize)>) {
+    fn beyond(&self, region: &[bool]) -> (UnionFind, Steps) {
         let mut sets = UnionFind::new(region.len());
         for &(a, b, ..) in &self.contacts {
             if !region[a as usize] && !region[b as usize] {
@@ -288,7 +308,7 @@ impl Graph {
                 *voxels.entry(sets.find(b as u32)).or_insert(0) += self.sizes[b];
             }
         }
-        let mut out: HashMap<u32, (usize, f64, usize)> = HashMap::new();
+        let mut out = Steps::new();
         for &(a, b, w, p, q) in &self.contacts {
             let (outer, at) = match (region[a as usize], region[b as usize]) {
                 (true, false) => (b, p),
@@ -307,7 +327,7 @@ impl Graph {
     /// The refused growth steps, largest first, with the centre of what each left out.
     fn refused(
         &self,
-        beyond: &HashMap<u32, (usize, f64, usize)>,
+        beyond: &Steps,
         sets: &mut UnionFind,
         label: &[u32],
         dims: [usize; 3],
@@ -369,6 +389,13 @@ mod tests {
         m
     }
 
+    fn on() -> LeakTest {
+        LeakTest {
+            enabled: true,
+            ..LeakTest::default()
+        }
+    }
+
     fn count(m: &Volume) -> usize {
         m.data.iter().filter(|&&v| v > 0.0).count()
     }
@@ -381,14 +408,7 @@ mod tests {
     fn a_ventricle_behind_a_thin_channel_is_kept_without_the_region() {
         for w in [1, 2] {
             let m = ventricle_and_region(Some(w));
-            let c = confine(
-                &m,
-                &[[20, 32, 0]],
-                Connectivity::Face,
-                &LeakTest::default(),
-                None,
-            )
-            .unwrap();
+            let c = confine(&m, &[[20, 32, 0]], Connectivity::Face, &on(), None).unwrap();
             // The whole disc, at most the channel beside it, none of the region.
             let n = count(&c.mask);
             assert!(
@@ -415,14 +435,7 @@ mod tests {
     fn a_wide_opening_or_a_large_fraction_keeps_everything() {
         // A channel 6 voxels wide is no neck.
         let m = ventricle_and_region(Some(6));
-        let c = confine(
-            &m,
-            &[[20, 32, 0]],
-            Connectivity::Face,
-            &LeakTest::default(),
-            None,
-        )
-        .unwrap();
+        let c = confine(&m, &[[20, 32, 0]], Connectivity::Face, &on(), None).unwrap();
         assert_eq!(count(&c.mask), count(&m));
         assert!(c.leaks.is_empty());
         // A thin channel, but a step may add up to 20 times the region (the dark region is
@@ -430,7 +443,7 @@ mod tests {
         let m = ventricle_and_region(Some(1));
         let test = LeakTest {
             fraction: 20.0,
-            ..LeakTest::default()
+            ..on()
         };
         let c = confine(&m, &[[20, 32, 0]], Connectivity::Face, &test, None).unwrap();
         assert_eq!(count(&c.mask), count(&m));
@@ -457,14 +470,7 @@ mod tests {
                 }
             }
         }
-        let c = confine(
-            &m,
-            &[[14, 16, 16]],
-            Connectivity::Face,
-            &LeakTest::default(),
-            None,
-        )
-        .unwrap();
+        let c = confine(&m, &[[14, 16, 16]], Connectivity::Face, &on(), None).unwrap();
         assert_eq!(count(&c.mask), count(&m));
         assert!(c.leaks.is_empty(), "{:?}", c.leaks);
     }
@@ -479,14 +485,7 @@ mod tests {
                 brain.set(x, y, 0, 1.0);
             }
         }
-        let c = confine(
-            &m,
-            &[[20, 32, 0]],
-            Connectivity::Face,
-            &LeakTest::default(),
-            Some(&brain),
-        )
-        .unwrap();
+        let c = confine(&m, &[[20, 32, 0]], Connectivity::Face, &on(), Some(&brain)).unwrap();
         let n = count(&c.mask);
         assert!(n >= disc_voxels() && n < disc_voxels() + 6 * 10, "{n}");
         assert!(c.outside_brain >= 38 * 60, "{}", c.outside_brain);
