@@ -1,9 +1,10 @@
 //! Where each scan's seeds come from, and its seeded segmentation under the leak test.
 //!
 //! A scenario may give seeds for the first scan only: a later scan without seeds is then
-//! seeded from the previous time's ventricles, one seed per component of them (the voxel of
-//! this scan's threshold mask deepest inside the component), so that it tracks the same
-//! components as with seeds at every time; a scan's own seeds still override. The seeded
+//! seeded from the previous time's ventricles, one seed per part of this scan's threshold mask
+//! inside each of their components (the part's voxel deepest inside the component; two when a
+//! septum opened), so that it tracks the same components as with seeds at every time; a
+//! scan's own seeds still override. The seeded
 //! region is grown confined to the brain and stopped at thin necks ([`image::confine`]); the
 //! log and the report say per scan where its seeds came from and what the test left out.
 
@@ -14,8 +15,8 @@ use crate::image::{self, Confinement, Connectivity, Segmentation, Side, Volume};
 use crate::report::profile::{self, Stage};
 use crate::Result;
 
-/// Scan `t` with its seeds: its own; else, when the first scan has seeds, one per component
-/// of the previous time's ventricles found in this scan's threshold mask of `img`; else none
+/// Scan `t` with its seeds: its own; else, when the first scan has seeds, one per part of this
+/// scan's threshold mask of `img` in each component of the previous time's ventricles; else none
 /// (the largest components off the border). Says which in the report.
 pub(super) fn inherit<'a, const D: usize>(
     scans: &'a [Scan<D>],
@@ -65,33 +66,54 @@ pub(super) fn inherit<'a, const D: usize>(
     Ok(Cow::Owned(scan))
 }
 
-/// One seed per face-connected component of `previous`: the voxel of `candidate` (in a
-/// component of it that does not reach the image border) farthest inside the component, the
-/// first in index order on ties; and the count of components that hold none.
+/// The seeds of a scan from the `previous` time's ventricles: one per part of this scan's
+/// `candidate` inside each of their face-connected components (a component whose septum
+/// opened since holds two), each part at least [`MIN_PART`] of its component and in a
+/// component of `candidate` that does not reach the image border; the seed is the part's
+/// voxel farthest inside the previous component (the first in index order on ties). Also
+/// the count of previous components that got none.
 fn deepest(previous: &Volume, candidate: &Volume, conn: Connectivity) -> (Vec<[usize; 3]>, usize) {
     let comps = image::components(previous, Connectivity::Face);
     let inner = image::components(candidate, conn);
+    let both = candidate.with_data(
+        (previous.data.iter().zip(&candidate.data))
+            .map(|(&a, &b)| f32::from(u8::from(a > 0.0 && b > 0.0)))
+            .collect(),
+    );
+    let pieces = image::components(&both, conn);
     let outside: Vec<bool> = previous.data.iter().map(|&v| v <= 0.0).collect();
     let depth = image::distance_transform_edt(&outside, previous.dims, previous.spacing);
-    let mut best: Vec<Option<(f64, usize)>> = vec![None; comps.sizes.len() + 1];
-    for (p, (&c, &l)) in comps.labels.iter().zip(&inner.labels).enumerate() {
-        if c == 0 || l == 0 || inner.touches_border[l as usize - 1] {
+    let mut best: Vec<Option<(f64, usize)>> = vec![None; pieces.sizes.len() + 1];
+    let mut of_comp = vec![0u32; pieces.sizes.len() + 1];
+    for (p, &k) in pieces.labels.iter().enumerate() {
+        let l = inner.labels[p];
+        if k == 0 || inner.touches_border[l as usize - 1] {
             continue;
         }
-        let b = &mut best[c as usize];
+        of_comp[k as usize] = comps.labels[p];
+        let b = &mut best[k as usize];
         if b.is_none_or(|(d, _)| depth[p] > d) {
             *b = Some((depth[p], p));
         }
     }
+    let mut seeded = vec![false; comps.sizes.len() + 1];
     let [nx, ny, _] = previous.dims;
-    let seeds: Vec<[usize; 3]> = best[1..]
-        .iter()
-        .flatten()
-        .map(|&(_, p)| [p % nx, (p / nx) % ny, p / (nx * ny)])
-        .collect();
-    let lost = comps.sizes.len() - seeds.len();
+    let mut seeds = Vec::new();
+    for k in 1..best.len() {
+        let c = of_comp[k] as usize;
+        let large = pieces.sizes[k - 1] as f64 >= MIN_PART * comps.sizes[c.max(1) - 1] as f64;
+        if let (Some((_, p)), true) = (best[k], large && c > 0) {
+            seeds.push([p % nx, (p / nx) % ny, p / (nx * ny)]);
+            seeded[c] = true;
+        }
+    }
+    let lost = seeded[1..].iter().filter(|&&s| !s).count();
     (seeds, lost)
 }
+
+/// The smallest part of a previous component, as a fraction of its voxels, that gets a seed
+/// (smaller ones are noise at the threshold).
+const MIN_PART: f64 = 0.02;
 
 /// The seeded segmentation of scan `t` (its image `img`, registered): the filter, then the
 /// threshold, the leak test confined to the brain mask (when the outer boundary is the brain)

@@ -60,7 +60,8 @@ fn run(scenario: &Path, out: &Path, args: &[&str]) -> (i32, String) {
 }
 
 /// Every file under `dir` (relative path -> bytes), with the command line taken out of the
-/// provenance of `quality.json` and `report.md` (the one part that must differ).
+/// provenance of `quality.json` and `report.md` (the one part that must differ) and
+/// `report.md` cut before its time per stage (wall-clock seconds).
 fn files(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
     let mut out = BTreeMap::new();
     let mut todo = vec![dir.to_path_buf()];
@@ -80,7 +81,12 @@ fn files(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
                 *cl = serde_json::Value::Null;
                 bytes = serde_json::to_vec(&json).unwrap();
             } else if rel == Path::new("report.md") {
-                let text = String::from_utf8(bytes).unwrap();
+                let mut text = String::from_utf8(bytes).unwrap();
+                // The wall-clock time per stage, its last section (a finished run's), is
+                // never compared.
+                if let Some(at) = text.find(ventrack::report::profile::SECTION) {
+                    text.truncate(at);
+                }
                 let kept: Vec<&str> = text
                     .lines()
                     .filter(|l| !l.starts_with("- command: "))

@@ -74,6 +74,19 @@ where
     Dim<D>: Dimension<D> + Contour<D> + Mesher<D>,
 {
     let (images, seeds) = series(n, depth);
+    segmented(images, &seeds, seeded, config)
+}
+
+/// The ventricle masks of `images` with the `seeds` of `seeded` times only.
+fn segmented<const D: usize>(
+    images: Vec<Volume>,
+    seeds: &[Vec<[usize; 3]>],
+    seeded: &[usize],
+    config: &TrackConfig,
+) -> Masks
+where
+    Dim<D>: Dimension<D> + Contour<D> + Mesher<D>,
+{
     let scans: Vec<Scan<D>> = images
         .into_iter()
         .enumerate()
@@ -194,4 +207,36 @@ fn a_scan_s_own_seeds_override_the_previous_time_s() {
         .notes
         .iter()
         .any(|l| l.starts_with("time 2 (scan_t2): seeds 1 from time 1's ventricles")));
+}
+
+#[test]
+fn a_part_whose_septum_opens_gets_a_seed_in_each_half() {
+    // Two discs joined by a wide bridge (one part, both seeds in it) at times 0 and 1; the
+    // bridge is gone at time 2: seeded from time 1's one component, time 2 gets two seeds.
+    let image = |bridge: bool| {
+        let mut balls = vec![(-10.0, 7.0), (10.0, 7.0)];
+        if bridge {
+            balls.extend((-10..=10).map(|x| (f64::from(x), 5.0)));
+        }
+        head(64, 1, &balls)
+    };
+    let images = || vec![image(true), image(true), image(false)];
+    let seeds = vec![vec![[22, 32, 0], [42, 32, 0]]; 3];
+    let config = TrackConfig::default();
+    let every = segmented::<2>(images(), &seeds, &[0, 1, 2], &config);
+    let first = segmented::<2>(images(), &seeds, &[0], &config);
+    for t in 0..3 {
+        assert_eq!(
+            every.ventricles[t].data, first.ventricles[t].data,
+            "time {t}"
+        );
+    }
+    assert!(first
+        .notes
+        .iter()
+        .any(|l| l.starts_with("time 2 (scan_t2): seeds 2 from time 1's ventricles")));
+    assert!(first
+        .notes
+        .iter()
+        .any(|l| l.starts_with("time 1 (scan_t1): seeds 1 from time 0's ventricles")));
 }
