@@ -151,7 +151,7 @@ pub(super) fn segment<const D: usize>(
         }
         (Outer::Box, _) => None,
     };
-    let confinement = testing.then(|| Confinement {
+    let confinement = testing.then_some(Confinement {
         test,
         brain: brain.as_deref(),
     });

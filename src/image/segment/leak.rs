@@ -284,9 +284,9 @@ impl Graph {
             if accepted.is_empty() {
                 return self.refused(&beyond, &mut sets, label, dims, size);
             }
-            for b in 1..region.len() {
-                if !region[b] && accepted.contains(&sets.find(b as u32)) {
-                    region[b] = true;
+            for (b, inside) in region.iter_mut().enumerate().skip(1) {
+                if !*inside && accepted.contains(&sets.find(b as u32)) {
+                    *inside = true;
                 }
             }
         }
@@ -303,9 +303,9 @@ impl Graph {
             }
         }
         let mut voxels: HashMap<u32, usize> = HashMap::new();
-        for b in 1..region.len() {
-            if !region[b] {
-                *voxels.entry(sets.find(b as u32)).or_insert(0) += self.sizes[b];
+        for (b, (&inside, &n)) in region.iter().zip(&self.sizes).enumerate().skip(1) {
+            if !inside {
+                *voxels.entry(sets.find(b as u32)).or_insert(0) += n;
             }
         }
         let mut out = Steps::new();
@@ -380,7 +380,8 @@ mod tests {
                 let (fx, fy) = (x as f64 - 20.0, y as f64 - 32.0);
                 let disc = fx * fx + fy * fy <= 64.0;
                 let region = (40..78).contains(&x) && (2..62).contains(&y);
-                let lane = channel.is_some_and(|w| x >= 27 && x < 40 && (32..32 + w).contains(&y));
+                let lane =
+                    channel.is_some_and(|w| (27..40).contains(&x) && (32..32 + w).contains(&y));
                 if disc || region || lane {
                     m.set(x, y, 0, 1.0);
                 }
