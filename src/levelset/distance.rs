@@ -6,6 +6,7 @@
 //! Sign convention (everywhere in ventrack): `phi < 0` inside, `phi > 0` outside, the zero level
 //! set is the boundary. Distances are in world units (the grid spacing is honoured per axis).
 
+use super::band::Cut;
 pub use crate::image::distance_transform_edt;
 use crate::image::Volume;
 
@@ -64,46 +65,74 @@ pub fn min_spacing(v: &Volume) -> f64 {
 /// viscosity solution of `|grad u| = 1` by fast sweeping (2^dim Gauss-Seidel sweeps, Godunov
 /// upwind, per-axis spacing). Returns `None` if the level set has no zero crossing.
 pub fn redistance(phi: &Volume) -> Option<Volume> {
-    let (mut u, frozen) = crossing_band(phi)?;
-    fast_sweep(&mut u, &frozen, phi.dims, phi.spacing);
-    let data = u
-        .iter()
-        .zip(&phi.data)
-        .map(|(&d, &s)| if s < 0.0 { -d as f32 } else { d as f32 })
-        .collect();
-    Some(phi.with_data(data))
+    let p = &phi.data;
+    let inside: Vec<bool> = p.iter().map(|&v| v < 0.0).collect();
+    let h = phi.spacing;
+    signed_from_crossings(phi, &inside, |a, b, axis| {
+        let (a, b) = (p[a] as f64, p[b] as f64);
+        h[axis] * a.abs() / (a - b).abs().max(1e-300)
+    })
 }
 
-/// The unsigned distances of the voxels next to a sign change of `phi` (to the plane through
-/// the linearly interpolated crossings along each axis), infinite elsewhere, and which voxels
-/// they are (frozen for the sweeps). `None` without a sign change.
-fn crossing_band(phi: &Volume) -> Option<(Vec<f64>, Vec<bool>)> {
-    let [nx, ny, nz] = phi.dims;
-    let n = phi.len();
-    let p = &phi.data;
+/// The signed distance (negative where `inside`) to a front given by its crossings: for every
+/// pair of face neighbours `a`, `b` on either side, `crossing(a, b, axis)` is the distance
+/// (world units, within the pair's spacing) from `a`'s centre to where the front cuts the
+/// segment between them. The voxels next to the front keep the distance to the plane through
+/// their crossings along each axis; every other voxel gets the fast-sweeping solution. `None`
+/// without a pair on either side.
+pub(super) fn signed_from_crossings(
+    like: &Volume,
+    inside: &[bool],
+    crossing: impl Fn(usize, usize, usize) -> f64,
+) -> Option<Volume> {
+    let (mut u, frozen, cuts) = crossing_band(like, inside, crossing)?;
+    super::band::fit_crossings(&mut u, inside, &cuts, min_spacing(like));
+    fast_sweep(&mut u, &frozen, like.dims, like.spacing);
+    let data = u
+        .iter()
+        .zip(inside)
+        .map(|(&d, &b)| if b { -d as f32 } else { d as f32 })
+        .collect();
+    Some(like.with_data(data))
+}
+
+/// The unsigned distances of the voxels next to the front (to the plane through their nearest
+/// crossing along each axis, see [`signed_from_crossings`]), infinite elsewhere, which voxels
+/// they are (frozen for the sweeps), and every cut pair with its crossing's fraction of the way
+/// from the first. `None` without a pair on either side.
+fn crossing_band(
+    like: &Volume,
+    inside: &[bool],
+    crossing: impl Fn(usize, usize, usize) -> f64,
+) -> Option<(Vec<f64>, Vec<bool>, Vec<Cut>)> {
+    let [nx, ny, nz] = like.dims;
+    let n = like.len();
     let strides = [1isize, nx as isize, (nx * ny) as isize];
-    let h = phi.spacing;
+    let h = like.spacing;
     let mut u = vec![f64::INFINITY; n];
     let mut frozen = vec![false; n];
+    let mut cuts: Vec<Cut> = Vec::new();
     let mut any = false;
     for k in 0..nz {
         for j in 0..ny {
             for i in 0..nx {
-                let idx = phi.index(i, j, k);
-                let a = p[idx] as f64;
+                let idx = like.index(i, j, k);
                 let c = [i, j, k];
                 let mut inv2 = 0.0;
                 for axis in 0..3 {
                     let mut tmin = f64::INFINITY;
                     for dir in [-1isize, 1] {
                         let cc = c[axis] as isize + dir;
-                        if cc < 0 || cc >= phi.dims[axis] as isize {
+                        if cc < 0 || cc >= like.dims[axis] as isize {
                             continue;
                         }
-                        let b = p[(idx as isize + dir * strides[axis]) as usize] as f64;
-                        if (a < 0.0) != (b < 0.0) {
-                            let t = h[axis] * a.abs() / (a - b).abs().max(1e-300);
+                        let nb = (idx as isize + dir * strides[axis]) as usize;
+                        if inside[idx] != inside[nb] {
+                            let t = crossing(idx, nb, axis);
                             tmin = tmin.min(t);
+                            if idx < nb {
+                                cuts.push((idx, nb, (t / h[axis]).clamp(0.0, 1.0)));
+                            }
                         }
                     }
                     if tmin.is_finite() {
@@ -119,7 +148,7 @@ fn crossing_band(phi: &Volume) -> Option<(Vec<f64>, Vec<bool>)> {
             }
         }
     }
-    any.then_some((u, frozen))
+    any.then_some((u, frozen, cuts))
 }
 
 /// Fast sweeping: `2^dim` Gauss-Seidel sweeps of the Godunov upwind update of `|grad u| = 1`

@@ -90,6 +90,14 @@ pub enum LevelSetError {
     /// The starting level set of the evolution has no zero crossing.
     #[error("evolution: the starting level set has no boundary")]
     NoBoundary,
+    /// The image of a sub-voxel level set is not on its mask's grid.
+    #[error("sub-voxel level set: the mask has size {mask:?} but the image {image:?}")]
+    ImageSize {
+        /// The mask's size.
+        mask: [usize; 3],
+        /// The image's size.
+        image: [usize; 3],
+    },
     /// The evolving level set lost its inside or its outside.
     #[error(
         "evolution: the level set vanished at iteration {iteration} (no {} left)",
@@ -123,6 +131,7 @@ impl LevelSetError {
             | EmptyTarget
             | BadEvolveParams { .. }
             | NoBoundary
+            | ImageSize { .. }
             | EvolutionVanished { .. } => 2,
             OpenContour => 1,
         }

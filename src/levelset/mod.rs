@@ -1,5 +1,6 @@
 //! Level sets: Chan-Vese segmentation, constant-speed normal evolution, signed distance and
-//! contour extraction.
+//! contour extraction; the level set of a segmentation with its zero set at the image's
+//! sub-voxel crossing of the threshold.
 //!
 //! Sign convention, kept everywhere in ventrack: `phi < 0` inside the ventricles, `phi > 0`
 //! outside, the zero level set is the boundary, and a signed distance is negative inside. The
@@ -10,11 +11,13 @@
 mod error;
 pub use error::LevelSetError;
 
+mod band;
 mod chan_vese;
 mod contour;
 mod distance;
 mod evolve;
 mod grid;
+mod subvoxel;
 mod topology;
 mod zero_set;
 
@@ -25,5 +28,6 @@ pub use distance::{
 };
 pub use evolve::{evolve_to_target, symmetric_difference, EvolveParams, EvolveResult};
 pub use grid::{sample, GridMap};
+pub use subvoxel::{gaussian_smooth, subvoxel_distance};
 pub use topology::{preserve_topology, Preserved, Topology};
 pub use zero_set::{closest_on_simplex, ZeroSet};
