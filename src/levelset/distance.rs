@@ -68,7 +68,7 @@ pub fn redistance(phi: &Volume) -> Option<Volume> {
     let p = &phi.data;
     let inside: Vec<bool> = p.iter().map(|&v| v < 0.0).collect();
     let h = phi.spacing;
-    signed_from_crossings(phi, &inside, |a, b, axis| {
+    signed_from_crossings(phi, &inside, false, |a, b, axis| {
         let (a, b) = (p[a] as f64, p[b] as f64);
         h[axis] * a.abs() / (a - b).abs().max(1e-300)
     })
@@ -79,14 +79,18 @@ pub fn redistance(phi: &Volume) -> Option<Volume> {
 /// (world units, within the pair's spacing) from `a`'s centre to where the front cuts the
 /// segment between them. The voxels next to the front keep the distance to the plane through
 /// their crossings along each axis; every other voxel gets the fast-sweeping solution. `None`
-/// without a pair on either side.
+/// without a pair on either side. With `fit`, the band values are fitted to the crossings
+/// ([`super::band::fit_crossings`]) so that a curved front is not moved inward.
 pub(super) fn signed_from_crossings(
     like: &Volume,
     inside: &[bool],
+    fit: bool,
     crossing: impl Fn(usize, usize, usize) -> f64,
 ) -> Option<Volume> {
     let (mut u, frozen, cuts) = crossing_band(like, inside, crossing)?;
-    super::band::fit_crossings(&mut u, inside, &cuts, min_spacing(like));
+    if fit {
+        super::band::fit_crossings(&mut u, inside, &cuts, min_spacing(like));
+    }
     fast_sweep(&mut u, &frozen, like.dims, like.spacing);
     let data = u
         .iter()

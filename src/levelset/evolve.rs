@@ -6,9 +6,7 @@
 //! change is matched. Upwind (Godunov) differences, time step `cfl * h / speed`; `phi` is
 //! re-initialised to a signed distance every few iterations by fast sweeping. The evolution stops
 //! when the symmetric difference with the target (voxels where the two disagree on inside) has not
-//! fallen for `patience` iterations, and returns the level set of the best iteration, landed on
-//! the target: the target's own values wherever the two agree on inside, so the final front is
-//! the target's zero set (its sub-voxel crossings) wherever the evolution reached it.
+//! fallen for `patience` iterations, and returns the level set of the best iteration.
 
 use super::distance::{min_spacing, redistance};
 use super::LevelSetError;
@@ -45,9 +43,7 @@ impl Default for EvolveParams {
 /// What [`evolve_to_target`] returns.
 #[derive(Debug, Clone)]
 pub struct EvolveResult {
-    /// The level set at the iteration with the lowest symmetric difference, with the target's
-    /// values wherever the two agree on inside, re-initialised to a signed distance: its sign
-    /// is the evolution's, its zero set the target's where the evolution reached it.
+    /// The level set at the iteration with the lowest symmetric difference (a signed distance).
     pub phi: Volume,
     /// The iteration that reached it (the paper reports 60 and 53).
     pub iterations: usize,
@@ -137,9 +133,7 @@ pub fn evolve_to_target(
             best = (sd, it, cur.clone());
         }
     }
-    // Invariant: the best level set has both signs (checked at every iteration, and at the
-    // start by the first redistance), and landing keeps every sign.
-    let phi = redistance(&land(&best.2, target)).expect("the best level set has both signs");
+    let phi = redistance(&best.2).expect("the best level set has both signs");
     // Checkpoints after the best iteration are not on the path to it.
     fronts.retain(|(i, _)| *i < best.1);
     fronts.push((best.1, phi.clone()));
@@ -150,19 +144,6 @@ pub fn evolve_to_target(
         history,
         fronts,
     })
-}
-
-/// The evolved level set `phi` with the target's own values wherever the two agree on inside:
-/// the front lands where the target puts it (a sub-voxel crossing, say) and keeps the
-/// evolution's sign, hence its components and topology, where they disagree.
-fn land(phi: &Volume, target: &Volume) -> Volume {
-    let data = phi
-        .data
-        .iter()
-        .zip(&target.data)
-        .map(|(&p, &t)| if (p < 0.0) == (t < 0.0) { t } else { p })
-        .collect();
-    phi.with_data(data)
 }
 
 /// One explicit upwind step of `phi_t + F |grad phi| = 0` (Osher-Sethian), edge-replicated

@@ -49,7 +49,7 @@ pub fn subvoxel_distance(
         })
         .collect();
     let h = mask.spacing;
-    Ok(signed_from_crossings(mask, &inside, |a, b, axis| {
+    Ok(signed_from_crossings(mask, &inside, true, |a, b, axis| {
         h[axis] * crossing_fraction(past[a], past[b], inside[a])
     }))
 }
@@ -410,15 +410,28 @@ mod tests {
     }
 
     #[test]
-    fn redistance_keeps_the_sub_voxel_crossings() {
+    fn a_fitted_reinitialisation_keeps_the_sub_voxel_crossings() {
+        // A small disk: re-initialised with the band fitted to its crossings, its area stays;
+        // the plane distances of redistance alone move the curved front inward.
         let (img, truth) = ball([24, 24, 1], [11.3, 12.6, 0.0], 4.3, 0.0, 1);
         let mask = mask_of(&img);
         let phi = subvoxel_distance(&mask, &img, halfway(), Side::Below)
             .unwrap()
             .unwrap();
-        let again = redistance(&phi).unwrap();
-        let (a, b) = (enclosed::<2>(&phi), enclosed::<2>(&again));
-        assert!((a / b - 1.0).abs() < 2e-3, "{a} -> {b} (truth {truth})");
+        let p = &phi.data;
+        let inside: Vec<bool> = p.iter().map(|&v| v < 0.0).collect();
+        let fitted = signed_from_crossings(&phi, &inside, true, |a, b, _| {
+            (p[a] as f64).abs() / (p[a] as f64 - p[b] as f64).abs()
+        })
+        .unwrap();
+        let plain = redistance(&phi).unwrap();
+        let (a, b, c) = (
+            enclosed::<2>(&phi),
+            enclosed::<2>(&fitted),
+            enclosed::<2>(&plain),
+        );
+        let says = format!("{a} -> fitted {b}, plain {c} (truth {truth})");
+        assert!((a / b - 1.0).abs() < 2e-3 && c < a * (1.0 - 4e-3), "{says}");
     }
 
     #[test]

@@ -176,8 +176,8 @@ fn segment_one<const D: usize>(
         _ => (seg.mask, seg.threshold),
     };
     let outer = outer_mask(scan, &img, before.first(), config)?;
+    let seg_phi = levelset::signed_distance(&ventricles).ok_or(TrackError::EmptySegmentation)?;
     let psi = levelset::signed_distance(&outer).ok_or(TrackError::EmptyOuter)?;
-    let seg_phi = ventricle_level_set(scan, &img, &ventricles, &psi, threshold)?;
     let (phi, evolution, path) = match (config.boundary.method, before.last()) {
         // A part that appears away from every earlier one cannot be reached by the evolution
         // (the front vanishes first): the level set is then this scan's own.
@@ -220,35 +220,6 @@ fn segment_one<const D: usize>(
         fronts,
         registration,
     })
-}
-
-/// How near the outer boundary (in smallest voxel spacings) a ventricle crossing stays half
-/// way: the tissue wall between the two keeps the thickness of the binary level set's, which
-/// the 3D mesh lattice (one voxel) resolves; a crossing moved into a wall thinner than that
-/// lets isosurface stuffing pinch the two surfaces together.
-const WALL: f64 = 2.5;
-
-/// The level set of the ventricles: the signed distance of their mask with each crossing
-/// between an inside and an outside voxel where the unfiltered image meets the threshold
-/// ([`levelset::subvoxel_distance`]; the mean filter would move it inward on curved parts),
-/// half way within [`WALL`] of the outer boundary (`psi`).
-fn ventricle_level_set<const D: usize>(
-    scan: &Scan<D>,
-    img: &Volume,
-    ventricles: &Volume,
-    psi: &Volume,
-    threshold: f64,
-) -> Result<Volume> {
-    let wall = WALL * levelset::min_spacing(img);
-    let away: Vec<f32> = img
-        .data
-        .iter()
-        .zip(&psi.data)
-        .map(|(&v, &p)| if (p.abs() as f64) < wall { f32::NAN } else { v })
-        .collect();
-    let side = scan.segmentation.side;
-    levelset::subvoxel_distance(ventricles, &img.with_data(away), threshold, side)?
-        .ok_or_else(|| TrackError::EmptySegmentation.into())
 }
 
 /// The level set of the meshed domain: inside the outer boundary (`psi < 0`) and outside the
