@@ -17,6 +17,7 @@ mod contour;
 mod distance;
 mod evolve;
 mod grid;
+mod level;
 mod subvoxel;
 mod topology;
 mod zero_set;
@@ -28,6 +29,7 @@ pub use distance::{
 };
 pub use evolve::{evolve_to_target, symmetric_difference, EvolveParams, EvolveResult};
 pub use grid::{sample, GridMap};
+pub use level::{enclosed_measure, level_enclosing, preserving_measure};
 pub use subvoxel::{gaussian_smooth, subvoxel_distance};
 pub use topology::{preserve_topology, Preserved, Topology};
 pub use zero_set::{closest_on_simplex, ZeroSet};
