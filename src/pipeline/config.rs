@@ -48,6 +48,21 @@ pub enum Outer {
     Box,
 }
 
+/// Where the ventricle boundary lies between inside and outside voxel centres.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Level {
+    /// The level (less than half a voxel from halfway) whose surface encloses the segmented
+    /// area or volume: the halfway surface cuts the staircase's convex corners, several per
+    /// cent of a part one or two voxels across.
+    Measure,
+    /// Halfway between inside and outside voxel centres (the zero of the mask's signed
+    /// distance). The default: with `Measure` the 3D lattice can pinch the tissue between a
+    /// ventricle and a near brain surface.
+    #[default]
+    Halfway,
+}
+
 /// Boundary controls: the scenario's `[boundary]` section.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -85,6 +100,8 @@ pub struct BoundaryConfig {
     pub max_spacing_ratio: f64,
     /// At a topology event: remesh ("adapt") or keep the first scan's topology ("preserve").
     pub topology: crate::levelset::Topology,
+    /// Where the ventricle boundary lies between inside and outside voxel centres.
+    pub level: Level,
 }
 
 impl Default for BoundaryConfig {
@@ -103,6 +120,7 @@ impl Default for BoundaryConfig {
             tolerance: carry.tolerance,
             max_spacing_ratio: carry.max_spacing_ratio,
             topology: crate::levelset::Topology::default(),
+            level: Level::default(),
         }
     }
 }

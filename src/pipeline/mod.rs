@@ -28,7 +28,7 @@ mod track;
 mod truth;
 
 pub use config::{
-    BoundaryConfig, BoundaryMethod, MeshConfig, Outer, TrackConfig, DEFAULT_GRADE_2D,
+    BoundaryConfig, BoundaryMethod, Level, MeshConfig, Outer, TrackConfig, DEFAULT_GRADE_2D,
     DEFAULT_GRADE_3D,
 };
 pub use error::TrackError;

@@ -6,7 +6,7 @@
 use std::marker::PhantomData;
 
 use super::events;
-use super::{BoundaryMethod, Outer, Sink, TrackConfig, TrackError};
+use super::{BoundaryMethod, Level, Outer, Sink, TrackConfig, TrackError};
 use crate::image::{self, Connectivity, SegmentParams, Side, Volume};
 use crate::levelset::{self, EvolveParams, Topology};
 use crate::{Error, Result};
@@ -180,13 +180,18 @@ fn segment_one<const D: usize>(
     };
     let outer = outer_mask(scan, &img, before.first(), config)?;
     let seg_phi = levelset::signed_distance(&ventricles).ok_or(TrackError::EmptySegmentation)?;
+    let seg_phi = at_level(seg_phi, &ventricles, config.boundary.level, t, sink);
     let psi = levelset::signed_distance(&outer).ok_or(TrackError::EmptyOuter)?;
     let (phi, evolution, path) = match (config.boundary.method, before.last()) {
         // A part that appears away from every earlier one cannot be reached by the evolution
         // (the front vanishes first): the level set is then this scan's own.
         (BoundaryMethod::LevelSet, Some(prev)) if !preserve => {
             match evolve(scan, t, prev, &seg_phi, config, sink) {
-                Ok(r) => r,
+                // The path ends on this scan's own level set, not on the evolution's best
+                // front: the two agree in sign at every voxel at best, but a front that keeps
+                // its speed until the last voxel flips has moved the others past their
+                // crossing (inward when shrinking), and the carried boundary would stay there.
+                Ok((_, evolution, path)) => (seg_phi, evolution, path),
                 Err(Error::LevelSet(e)) => {
                     sink.note(&format!(
                         "time {t}: {e}; the level set is this scan's segmentation"
@@ -225,6 +230,28 @@ fn segment_one<const D: usize>(
     })
 }
 
+/// The segmentation's signed distance with its zero at the scenario's [`Level`].
+fn at_level<const D: usize>(
+    phi: Volume,
+    ventricles: &Volume,
+    level: Level,
+    t: usize,
+    sink: &mut dyn Sink<D>,
+) -> Volume {
+    match level {
+        Level::Halfway => phi,
+        Level::Measure => {
+            let measure = image::mask_measure(ventricles);
+            let (phi, shift) = levelset::preserving_measure(&phi, measure);
+            sink.note(&format!(
+                "time {t}: ventricle boundary {shift:.3} outside halfway, where it encloses \
+                 the segmented {measure:.1}"
+            ));
+            phi
+        }
+    }
+}
+
 /// The level set of the meshed domain: inside the outer boundary (`psi < 0`) and outside the
 /// ventricles (`phi > 0`).
 fn domain_of(psi: &Volume, phi: &Volume) -> Volume {
@@ -237,9 +264,10 @@ fn domain_of(psi: &Volume, phi: &Volume) -> Volume {
     )
 }
 
-/// The domain at every checkpoint `(iteration, phi)` of the evolution before its last (the
-/// outer level set blended from the previous time's by the fraction of the iterations), then
-/// `domain`.
+/// The domain at every checkpoint `(iteration, phi)` of the evolution, its best front
+/// included (the outer level set blended from the previous time's by the fraction of the
+/// iterations), then `domain`: the last hop, from the best front onto this scan's own level
+/// set, is short.
 fn domain_path(
     prev: &Segmented,
     psi: &Volume,
@@ -249,7 +277,7 @@ fn domain_path(
     let last = path.last().map_or(0, |p| p.0);
     let mut out: Vec<Volume> = path
         .iter()
-        .filter(|(it, _)| *it < last)
+        .filter(|(it, _)| *it <= last)
         .map(|(it, phi)| {
             let s = *it as f32 / last as f32;
             let blend = psi.with_data(

@@ -251,7 +251,9 @@ fn run_scenario(s: &Path, out: &Path) -> std::process::Output {
 #[test]
 fn a_ventricle_that_vanishes_is_remeshed_and_the_run_goes_on() {
     // At the third scan only one ventricle is kept: the boundary loses a component. The run
-    // remeshes there from the level set (mesh generation 1) and reaches every time.
+    // remeshes there from the level set (mesh generation 1); at the fourth the second ventricle
+    // is back (it appears away from the tracked one), and the run remeshes again (generation 2)
+    // rather than lose it.
     let dir = tempfile::tempdir().unwrap();
     let s = edited_scenario(dir.path(), |t| t.replacen("keep = 2", "keep = 1", 1));
     let out = dir.path().join("out");
@@ -265,7 +267,7 @@ fn a_ventricle_that_vanishes_is_remeshed_and_the_run_goes_on() {
         .iter()
         .map(|t| t["generation"].as_u64().unwrap())
         .collect();
-    assert_eq!(generation, vec![0, 0, 1, 1]);
+    assert_eq!(generation, vec![0, 0, 1, 2]);
     let ids = |t: usize| -> Vec<u64> {
         times[t]["components"]
             .as_array()
@@ -276,8 +278,9 @@ fn a_ventricle_that_vanishes_is_remeshed_and_the_run_goes_on() {
     };
     assert_eq!(ids(1).len(), 2);
     assert_eq!(ids(2).len(), 1);
+    assert_eq!(ids(3).len(), 2);
     assert!(
-        ids(1).contains(&ids(2)[0]),
+        ids(1).contains(&ids(2)[0]) && ids(3).contains(&ids(2)[0]),
         "the kept ventricle keeps its id"
     );
     let log = std::fs::read_to_string(out.join("log.txt")).unwrap();
@@ -285,8 +288,12 @@ fn a_ventricle_that_vanishes_is_remeshed_and_the_run_goes_on() {
         log.contains("time 2: topology event") && log.contains("vanished"),
         "{log}"
     );
-    // Every mesh written is valid; the remeshed times' boundaries have the outer boundary
-    // and one ventricle.
+    assert!(
+        log.contains("time 3: topology event") && log.contains("appeared"),
+        "{log}"
+    );
+    // Every mesh written is valid; the boundary has the outer boundary and one ventricle at
+    // the third time, two at the fourth.
     for f in pvd_files(&out.join("series.pvd")) {
         match io::read_mesh(&f, &ReadOptions::default()).unwrap() {
             AnyMesh::D2(m) => {
@@ -296,12 +303,12 @@ fn a_ventricle_that_vanishes_is_remeshed_and_the_run_goes_on() {
         }
     }
     let at_times = pvd_files(&out.join("times.pvd"));
-    for t in &at_times[2..4] {
+    for (t, parts) in at_times[2..4].iter().zip([2, 3]) {
         let AnyMesh::D2(m) = io::read_mesh(t, &ReadOptions::default()).unwrap() else {
             panic!("{} is not 2D", t.display());
         };
         let (b, _) = ventrack::boundary::mesh_boundary(&m).unwrap();
-        assert_eq!(b.components().1, 2, "{}", t.display());
+        assert_eq!(b.components().1, parts, "{}", t.display());
     }
 }
 
