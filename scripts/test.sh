@@ -35,9 +35,10 @@ done
 # dataset in a temporary folder: names, volumes against the truth, reruns, a broken subject.
 echo "== scripts/cohort_workflow.py"
 start=$(date +%s)
-# The volumes miss the 3% target on 6 of the 9 sessions today (the 3D mesh's sub-voxel bias):
-# they are printed, and a guard of 15% catches a lost ventricle; the target is the issue's.
-if ! .venv/bin/python scripts/cohort_workflow.py --volume-guard 0.15; then
+# The volumes miss the 3% target on 1 of the 9 sessions today (-3.17%; the 3D mesh's chords
+# lose 1.3-2.5% against the segmentation): they are printed, and a guard of 5% catches a lost
+# ventricle or a bias come back; the target is the issue's.
+if ! .venv/bin/python scripts/cohort_workflow.py --volume-guard 0.05; then
   echo "FAILED: scripts/cohort_workflow.py"
   status=1
 fi
