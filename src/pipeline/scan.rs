@@ -279,7 +279,12 @@ fn domain_path(
         .iter()
         .filter(|(it, _)| *it <= last)
         .map(|(it, phi)| {
-            let s = *it as f32 / last as f32;
+            // The fraction of the evolution done (all of it when the best front is the start).
+            let s = if last == 0 {
+                1.0
+            } else {
+                *it as f32 / last as f32
+            };
             let blend = psi.with_data(
                 prev.psi
                     .data
