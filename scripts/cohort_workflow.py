@@ -160,8 +160,9 @@ def main():
         if not volumes_ok and GUARD is None:
             sys.exit("cohort workflow: the volumes miss the 3% target (see above)")
         if not volumes_ok:
-            print(f"cohort workflow: the volumes miss the 3% target (within the guard of "
-                  f"{100 * GUARD:.0f}%)")
+            print(f"cohort workflow: passed within the guard, but the volumes miss the 3% "
+                  f"target (worst {100 * worst:.2f}%, guard {100 * GUARD:.0f}%)")
+            return
     print("cohort workflow: OK")
 
 
