@@ -215,6 +215,32 @@ mod tests {
         }
     }
 
+    /// A noisy partial-volume ball of radius `r` at `c`, and its sub-voxel level set against
+    /// the binary one: the sub-voxel one's relative area or volume error, then the radial
+    /// error of each, and a line that says all three with the binary one's measure error.
+    fn against_binary<const D: usize>(
+        dims: [usize; 3],
+        c: [f64; 3],
+        r: f64,
+        seed: u64,
+    ) -> (f64, f64, f64, String)
+    where
+        crate::geometry::Dim<D>: crate::levelset::Contour<D> + crate::geometry::Dimension<D>,
+    {
+        let (img, truth) = ball(dims, c, r, 3.0, seed);
+        let mask = mask_of(&img);
+        let phi = subvoxel_distance(&mask, &img, halfway(), Side::Below)
+            .unwrap()
+            .unwrap();
+        signs_are_the_masks(&phi, &mask);
+        let bin = signed_distance(&mask).unwrap();
+        let sub = enclosed::<D>(&phi) / truth - 1.0;
+        let binary = enclosed::<D>(&bin) / truth - 1.0;
+        let (e_sub, e_bin) = (radial_error::<D>(&phi, c, r), radial_error::<D>(&bin, c, r));
+        let says = format!("measure {sub:+.4} ({binary:+.4}), radial {e_sub:.4} ({e_bin:.4})");
+        (sub, e_sub, e_bin, says)
+    }
+
     #[test]
     fn a_noisy_disk_is_found_where_the_binary_level_set_misses_it() {
         // Radius 9.6 voxels, noise 3 against a contrast of 130.
@@ -223,22 +249,9 @@ mod tests {
             (6, [12.0, 12.5, 0.0]),
             (7, [12.8, 13.1, 0.0]),
         ] {
-            let (img, truth) = ball([26, 26, 1], c, 9.6, 3.0, seed);
-            let mask = mask_of(&img);
-            let phi = subvoxel_distance(&mask, &img, halfway(), Side::Below)
-                .unwrap()
-                .unwrap();
-            signs_are_the_masks(&phi, &mask);
-            let bin = signed_distance(&mask).unwrap();
-            let sub = enclosed::<2>(&phi) / truth - 1.0;
-            let binary = enclosed::<2>(&bin) / truth - 1.0;
-            let (e_sub, e_bin) = (
-                radial_error::<2>(&phi, c, 9.6),
-                radial_error::<2>(&bin, c, 9.6),
-            );
+            let (sub, e_sub, e_bin, says) = against_binary::<2>([26, 26, 1], c, 9.6, seed);
             // The binary one's area is right on average (its staircase gains and loses), but
             // its boundary is off by a fifth of a voxel; the sub-voxel one is on it.
-            let says = format!("area {sub:+.4} ({binary:+.4}), radial {e_sub:.4} ({e_bin:.4})");
             assert!(
                 sub.abs() < 0.006 && e_sub < 0.06 && e_bin > 3.0 * e_sub,
                 "{says}"
@@ -248,21 +261,8 @@ mod tests {
 
     #[test]
     fn a_noisy_sphere_is_found_where_the_binary_level_set_misses_it() {
-        let (img, truth) = ball([20, 20, 20], [9.4, 9.7, 10.1], 7.3, 3.0, 9);
-        let mask = mask_of(&img);
-        let phi = subvoxel_distance(&mask, &img, halfway(), Side::Below)
-            .unwrap()
-            .unwrap();
-        signs_are_the_masks(&phi, &mask);
-        let bin = signed_distance(&mask).unwrap();
-        let sub = enclosed::<3>(&phi) / truth - 1.0;
-        let binary = enclosed::<3>(&bin) / truth - 1.0;
         let c = [9.4, 9.7, 10.1];
-        let (e_sub, e_bin) = (
-            radial_error::<3>(&phi, c, 7.3),
-            radial_error::<3>(&bin, c, 7.3),
-        );
-        let says = format!("volume {sub:+.4} ({binary:+.4}), radial {e_sub:.4} ({e_bin:.4})");
+        let (sub, e_sub, e_bin, says) = against_binary::<3>([20, 20, 20], c, 7.3, 9);
         assert!(
             sub.abs() < 0.02 && e_sub < 0.06 && e_bin > 3.0 * e_sub,
             "{says}"
