@@ -19,6 +19,9 @@ const SAMPLES: usize = 4;
 /// centre of a mask's signed distance keeps from the zero level.
 const MAX_SHIFT: f64 = 0.45;
 
+/// The values at the corners of a grid cell (the first `2^axes` in use).
+type Corners = [f32; 8];
+
 /// The cells of the voxel-centre grid (corners at voxel centres) over the axes in use.
 struct Cells<'a> {
     phi: &'a Volume,
@@ -37,7 +40,7 @@ impl<'a> Cells<'a> {
 
     /// The corner values of every cell whose values straddle `[lo, hi]` (the level can cross
     /// it), and the number of cells entirely below `lo` (inside at every level in range).
-    fn band(&self, lo: f32, hi: f32) -> (Vec<Vec<f32>>, usize) {
+    fn band(&self, lo: f32, hi: f32) -> (Vec<Corners>, usize) {
         let [nx, ny, nz] = self.phi.dims;
         let n = |a: usize| {
             if self.phi.dims[a] > 1 {
@@ -51,7 +54,7 @@ impl<'a> Cells<'a> {
             for j in 0..n(1) {
                 for i in 0..n(0) {
                     let c = self.corners([i, j, k]);
-                    let (min, max) = c
+                    let (min, max) = c[..self.n_corners()]
                         .iter()
                         .fold((f32::MAX, f32::MIN), |(a, b), &v| (a.min(v), b.max(v)));
                     if max < lo {
@@ -65,35 +68,43 @@ impl<'a> Cells<'a> {
         (band, full)
     }
 
-    /// The `2^axes` corner values of the cell at `at`, the first axis in use fastest.
-    fn corners(&self, at: [usize; 3]) -> Vec<f32> {
-        (0..1usize << self.axes.len())
-            .map(|bits| {
-                let mut ijk = at;
-                for (b, &a) in self.axes.iter().enumerate() {
-                    ijk[a] += (bits >> b) & 1;
-                }
-                self.phi.get(ijk[0], ijk[1], ijk[2])
-            })
-            .collect()
+    /// Corners of a cell: `2^axes` of them.
+    fn n_corners(&self) -> usize {
+        1 << self.axes.len()
+    }
+
+    /// The corner values of the cell at `at`, the first axis in use fastest.
+    fn corners(&self, at: [usize; 3]) -> Corners {
+        let mut c = [0.0; 8];
+        for (bits, v) in c.iter_mut().enumerate().take(self.n_corners()) {
+            let mut ijk = at;
+            for (b, &a) in self.axes.iter().enumerate() {
+                ijk[a] += (bits >> b) & 1;
+            }
+            *v = self.phi.get(ijk[0], ijk[1], ijk[2]);
+        }
+        c
     }
 
     /// The fraction of a cell with corner values `c` where the multilinear interpolant is
     /// below `level`: the midpoint rule, [`SAMPLES`] per axis, on a Heaviside smeared over
     /// `width` (a sample's spacing, in the units of `phi`), so that the measure grows
     /// continuously with the level instead of by whole samples.
-    fn fraction(&self, c: &[f32], level: f32, width: f32) -> f64 {
+    fn fraction(&self, c: &Corners, level: f32, width: f32) -> f64 {
         let d = self.axes.len() as u32;
         let total = SAMPLES.pow(d);
         let below: f64 = (0..total)
             .map(|s| {
-                let mut v = c.to_vec();
-                let mut rest = s;
-                // Interpolate along each axis in turn, halving the corner list.
+                let mut v = *c;
+                let (mut rest, mut n) = (s, self.n_corners());
+                // Interpolate along each axis in turn, halving the corners in use.
                 for _ in 0..d {
                     let x = ((rest % SAMPLES) as f32 + 0.5) / SAMPLES as f32;
                     rest /= SAMPLES;
-                    v = v.chunks(2).map(|p| p[0] + (p[1] - p[0]) * x).collect();
+                    n /= 2;
+                    for m in 0..n {
+                        v[m] = v[2 * m] + (v[2 * m + 1] - v[2 * m]) * x;
+                    }
                 }
                 f64::from((0.5 - (v[0] - level) / width).clamp(0.0, 1.0))
             })
@@ -116,7 +127,7 @@ pub fn enclosed_measure(phi: &Volume, level: f32) -> f64 {
     measure_of(&cells, &band, full, level)
 }
 
-fn measure_of(cells: &Cells, band: &[Vec<f32>], full: usize, level: f32) -> f64 {
+fn measure_of(cells: &Cells, band: &[Corners], full: usize, level: f32) -> f64 {
     let width = cells.width();
     let part: f64 = band.iter().map(|c| cells.fraction(c, level, width)).sum();
     (full as f64 + part) * cells.cell
