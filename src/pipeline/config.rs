@@ -54,7 +54,9 @@ pub enum Outer {
 pub enum Level {
     /// The level (less than half a voxel from halfway) whose surface encloses the segmented
     /// area or volume: the halfway surface cuts the staircase's convex corners, several per
-    /// cent of a part one or two voxels across.
+    /// cent of a part one or two voxels across. Every new or warped mesh's ventricle walls
+    /// are then moved out along their normals by one distance (at most a fifth of a voxel),
+    /// so that the mesh encloses it too: its facets are chords of the level set.
     Measure,
     /// Halfway between inside and outside voxel centres (the zero of the mask's signed
     /// distance). The default: with `Measure` the 3D lattice can pinch the tissue between a

@@ -12,6 +12,7 @@
 //! ```
 
 mod config;
+mod enclose;
 mod error;
 mod events;
 mod folder;

@@ -21,13 +21,14 @@
 
 use std::cell::RefCell;
 
+use super::enclose;
 use super::events::{identities, Identity};
 use super::initial::{InitialMesh, Mesher};
 use super::reach;
 use super::scan::{level_set_measure, segment_all};
 use super::sink::{Checkpoint, Reached, Restart, Sink, Start, Step};
 use super::truth::truth_distance;
-use super::{Scan, Segmented, TrackConfig, TrackError};
+use super::{Level, Scan, Segmented, TrackConfig, TrackError};
 use crate::adapt::boundary::{self as adapt, AdaptParams, AdaptReport, VertexIds};
 use crate::adapt::remesh::{self, Tracked};
 use crate::boundary::{self, BoundaryError, Carried, CarryParams};
@@ -329,7 +330,7 @@ where
         sink.stage(&format!("correspondence to time {t}"));
         profile::switch(Stage::Correspondence);
         let c = match self.carry(t, &now.boundary) {
-            Ok(c) => c,
+            Ok(c) => self.enclosing(t, c, sink),
             Err(Error::Boundary(b)) if is_event(&b) => {
                 return self.remesh(t, now, &b.to_string(), sink)
             }
@@ -409,7 +410,13 @@ where
         let clock = profile::enter(Stage::Improve);
         let improved = self.config.improve.improver().improve(&mut mesh)?;
         drop(clock);
-        let (surface, vertex_of) = adapt::adapted_boundary(&mesh, &ids, &now.boundary, &old_ids)?;
+        let (mut surface, vertex_of) =
+            adapt::adapted_boundary(&mesh, &ids, &now.boundary, &old_ids)?;
+        // The new points are on the level set, and a collapse takes a chord's measure.
+        let enclosed = walls_target(self.config, d).and_then(|(target, limit)| {
+            let e = enclose::enclose(&mut mesh, &mut surface, &vertex_of, target, limit)?;
+            Some(format!("; {}", enclosed_note(&e, target)))
+        });
         let prev = Surface {
             points: vertex_of.iter().map(|&v| before[v as usize]).collect(),
             facets: surface.facets.clone(),
@@ -430,14 +437,15 @@ where
         };
         sink.note(&format!(
             "time {t}: boundary adapted on this time's front: {} splits, {} collapses ({} \
-             refused; edges kept within {:.3} to {:.3}); {} boundary vertices, {} cells",
+             refused; edges kept within {:.3} to {:.3}); {} boundary vertices, {} cells{}",
             report.splits,
             report.collapses,
             report.refused,
             params.bounds[0] * params.spacing,
             params.bounds[1] * params.spacing,
             next.vertex_of.len(),
-            next.mesh.n_cells()
+            next.mesh.n_cells(),
+            enclosed.unwrap_or_default()
         ));
         self.whole_step(t, &next, &raw, improved, sink)?;
         *now = next;
@@ -646,6 +654,24 @@ where
         boundary::follow(from, start, &path, &params)
     }
 
+    /// The carried boundary `c` with its ventricle walls moved out so that it encloses the
+    /// segmented measure of time `t`, when the scenario asks ([`walls_target`]): the warp's
+    /// last target.
+    fn enclosing(&self, t: usize, mut c: Carried<D>, sink: &mut dyn Sink<D>) -> Carried<D> {
+        let d = &self.segmented[t];
+        let Some((target, limit)) = walls_target(self.config, d) else {
+            return c;
+        };
+        if let Some(e) = enclose::walls_enclosing(&c.surface, target, limit) {
+            sink.note(&format!("time {t}: {}", enclosed_note(&e, target)));
+            if let Some(last) = c.checkpoints.last_mut() {
+                last.clone_from(&e.points);
+            }
+            c.surface.points = e.points;
+        }
+        c
+    }
+
     /// FEMWARP with the step control from the current mesh to the carried boundary, the
     /// improvement after every step; every accepted step goes to the sink. Returns the step
     /// rows made, and how the warp ended.
@@ -793,6 +819,16 @@ where
                      halved {k} times"
                 );
             }
+            if let Some((target, limit)) = walls_target(&config, t0) {
+                let (mesh, surface) = (&mut init.mesh, &mut init.surface);
+                init.note += &match enclose::enclose(mesh, surface, &init.vertex_of, target, limit)
+                {
+                    Some(e) => format!("; {}", enclosed_note(&e, target)),
+                    None => "; the ventricle walls were left on the level set: moving them \
+                             out to the segmented measure inverts a cell"
+                        .to_string(),
+                };
+            }
             return Ok(init);
         }
         if k == halvings {
@@ -806,6 +842,29 @@ where
         k += 1;
         config.mesh.size = Some(voxel * 0.5f64.powi(k as i32));
     }
+}
+
+/// How far the ventricle walls may move to enclose the segmented measure, in voxels: the
+/// chords of a one-voxel lattice lose a few hundredths of a voxel on a thin ventricle, and a
+/// larger move would stand in for a part the mesh does not have.
+const ENCLOSE_LIMIT: f64 = 0.2;
+
+/// The segmented measure of `d` the ventricle walls are moved to enclose, and the largest
+/// move, with `[boundary] level = "measure"`; `None` otherwise.
+fn walls_target(config: &TrackConfig, d: &Segmented) -> Option<(f64, f64)> {
+    (config.boundary.level == Level::Measure).then(|| {
+        let limit = ENCLOSE_LIMIT * levelset::min_spacing(&d.phi);
+        (image::mask_measure(&d.ventricles), limit)
+    })
+}
+
+/// A line for the log: how far the walls moved to enclose `target`.
+fn enclosed_note<const D: usize>(e: &enclose::Enclosing<D>, target: f64) -> String {
+    format!(
+        "ventricle walls moved out {:.4} so that the mesh encloses the segmented {target:.1} \
+         (its chords enclosed {:.1}; now {:.1})",
+        e.distance, e.measure[0], e.measure[1]
+    )
 }
 
 /// The state at the first time: every prescribed vertex needs a surface point.

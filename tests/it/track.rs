@@ -5,7 +5,7 @@
 use ventrack::geometry::{Dim, Dimension, Mesh};
 use ventrack::image::{phantom, synthetic_head, PhantomParams};
 use ventrack::levelset::Contour;
-use ventrack::pipeline::{track, MemorySink, Mesher, Scan, TrackConfig, Tracking};
+use ventrack::pipeline::{track, Level, MemorySink, Mesher, Scan, TrackConfig, Tracking};
 use ventrack::quality::QualityStats;
 use ventrack::warp::Partition;
 
@@ -132,4 +132,34 @@ fn a_scan_of_the_wrong_dimension_or_size_is_refused() {
     let e = track(&scans, &TrackConfig::default(), &mut MemorySink::default()).unwrap_err();
     assert_eq!(e.exit_code(), 2);
     assert!(e.to_string().starts_with("b: size"), "{e}");
+}
+
+/// With `[boundary] level = "measure"` the mesh itself encloses the segmented area or volume
+/// at every time, not only its level set: the mesh's facets are chords of the level set, and
+/// the ventricle walls are moved out by what the chords lose.
+fn mesh_encloses_the_segmentation<const D: usize>(scans: &[Scan<D>])
+where
+    Dim<D>: Dimension<D> + Contour<D> + Mesher<D>,
+{
+    let mut config = TrackConfig::default();
+    config.boundary.level = Level::Measure;
+    let (tracking, sink) = run(scans, &config);
+    check(&tracking, &sink, scans.len());
+    for r in &tracking.record.times {
+        let mesh: f64 = r.components.iter().filter_map(|c| c.mesh).sum();
+        let error = mesh / r.ventricles_segmented - 1.0;
+        assert!(error.abs() < 1e-6, "time {}: {error:e}", r.index);
+    }
+    let moved = sink.notes.iter().filter(|l| l.contains("walls moved out"));
+    assert!(moved.count() >= scans.len(), "{:#?}", sink.notes);
+}
+
+#[test]
+fn the_mesh_encloses_the_segmented_area_at_the_measure_level() {
+    mesh_encloses_the_segmentation(&scans::<2>(96, 1, 1.0));
+}
+
+#[test]
+fn the_mesh_encloses_the_segmented_volume_at_the_measure_level() {
+    mesh_encloses_the_segmentation(&scans::<3>(40, 40, 2.0));
 }
