@@ -88,6 +88,7 @@ fn scan<const D: usize>(d: &Bound<'_, PyDict>, k: usize) -> PyResult<Scan<D>> {
         keep: opt(d, k, "keep")?.unwrap_or(1),
     };
     s.brain_threshold = opt(d, k, "brain_threshold")?;
+    s.follow = opt(d, k, "follow")?.unwrap_or(true);
     if let Some(t) = opt::<Bound<'_, PyAny>>(d, k, "truth")? {
         let truth = convert::oriented_volume(
             &t,

@@ -382,7 +382,7 @@ def chan_vese(
 # The pipeline
 
 _SCAN_KEYS = ("image", "time", "spacing", "origin", "direction", "threshold", "above", "seeds", "keep",
-              "brain_threshold", "filter", "truth", "name")
+              "follow", "brain_threshold", "filter", "truth", "name")
 
 
 def _scan(k: int, s: Any) -> Dict[str, Any]:
@@ -425,8 +425,8 @@ def track(scans: Sequence[Any], config: Optional[Dict[str, Any]] = None) -> Dict
     """The whole pipeline in memory (``ventrack::pipeline::track``): ``scans`` are dicts (or
     objects) with ``image`` (2D or 3D array), ``time`` and optionally ``spacing``, ``origin``,
     ``direction`` (the voxel axes' directions as matrix columns, as a NIfTI affine's rotation;
-    identity by default), ``threshold``, ``above``, ``seeds``, ``keep``, ``brain_threshold``, ``filter``, ``truth``,
-    ``name``; ``config`` a dict of the scenario's sections (boundary, mesh, warp, improve,
+    identity by default), ``threshold``, ``above``, ``seeds``, ``keep``, ``follow``, ``brain_threshold``, ``filter``,
+    ``truth``, ``name``; ``config`` a dict of the scenario's sections (boundary, mesh, warp, improve,
     registration). Returns ``meshes`` (a Mesh per time), ``boundaries`` ((points, facets) per
     time), ``steps`` ((time, points) per accepted step), ``record`` (times with volumes and
     areas, steps, quality) and ``notes`` (the log)."""

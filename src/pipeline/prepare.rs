@@ -133,6 +133,7 @@ fn scan_of<const D: usize>(entry: &ScanEntry, image: Volume) -> Result<Scan<D>> 
         keep: entry.keep,
     };
     scan.brain_threshold = entry.brain_threshold;
+    scan.follow = entry.follow;
     let Some(path) = &entry.truth else {
         return Ok(scan);
     };

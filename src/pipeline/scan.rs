@@ -25,6 +25,9 @@ pub struct Scan<const D: usize> {
     pub segmentation: SegmentParams,
     /// Threshold of the brain mask (tissue above it); Otsu's when `None`.
     pub brain_threshold: Option<f64>,
+    /// Without seeds at a later time: the ventricles are the components that follow the
+    /// previous time's (`true`, the default), not the `keep` largest.
+    pub follow: bool,
     /// The true ventricle mask, same grid as the image.
     pub truth: Option<Volume>,
     dim: PhantomData<[(); D]>,
@@ -48,6 +51,7 @@ impl<const D: usize> Scan<D> {
                 ..SegmentParams::default()
             },
             brain_threshold: None,
+            follow: true,
             truth: None,
             dim: PhantomData,
         })

@@ -82,6 +82,10 @@ pub struct ScanEntry {
     /// Without seeds: how many of the largest components off the border are ventricles.
     #[serde(default = "one")]
     pub keep: usize,
+    /// Without seeds, at a later time: the ventricles are the components of the threshold mask
+    /// that follow the previous time's ventricles (default); `false`: the `keep` largest.
+    #[serde(default = "yes")]
+    pub follow: bool,
     /// Threshold of the brain mask (tissue above it); Otsu's when absent.
     #[serde(default)]
     pub brain_threshold: Option<f64>,
@@ -96,6 +100,10 @@ pub struct ScanEntry {
 
 fn one() -> usize {
     1
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl Scenario {

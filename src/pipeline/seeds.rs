@@ -155,12 +155,111 @@ pub(super) fn segment<const D: usize>(
         test,
         brain: brain.as_deref(),
     });
-    let seg = image::segment_filtered(img, &filtered, &scan.segmentation, confinement)?;
+    let mut seg = image::segment_filtered(img, &filtered, &scan.segmentation, confinement)?;
     if let Some(c) = &seg.confined {
         note_confined(t, scan, c, test, brain.is_some(), sink);
     }
+    let unseeded = scan.segmentation.seeds.is_empty();
+    if t > 0 && unseeded && scan.follow && !before.is_empty() {
+        follow(t, scan, &filtered, before, &mut seg, sink)?;
+    }
     profile::switch(Stage::LevelSet);
     Ok(seg)
+}
+
+/// An unseeded later scan tracks what the earlier times' ventricles became: its ventricles
+/// are the components of its threshold mask that follow them ([`followed`]; a part that
+/// vanished and comes back where it was included) rather than its `keep` largest, which drop
+/// a part when a ventricle splits as it shrinks and take a piece of CSF elsewhere once every
+/// part is smaller. Keep's components stay when none follows (a scan that moved,
+/// unregistered). Says in the report what changed.
+fn follow<const D: usize>(
+    t: usize,
+    scan: &Scan<D>,
+    filtered: &Volume,
+    before: &[Segmented],
+    seg: &mut Segmentation,
+    sink: &mut dyn Sink<D>,
+) -> Result<()> {
+    let found = image::threshold(filtered, seg.threshold, scan.segmentation.side)?;
+    let conn = scan.segmentation.connectivity;
+    let mut earlier = found.with_data(vec![0.0; found.data.len()]);
+    for b in before {
+        for (e, &v) in earlier.data.iter_mut().zip(&b.ventricles.data) {
+            *e = e.max(f32::from(u8::from(v > 0.0)));
+        }
+    }
+    let previous = &before[before.len() - 1].ventricles;
+    let (mask, n) = followed(&found, previous, &earlier, conn);
+    if n == 0 || mask.data == seg.mask.data {
+        return Ok(());
+    }
+    let count = |m: &Volume| m.data.iter().filter(|&&v| v > 0.0).count();
+    let (kept, now) = (count(&seg.mask), count(&mask));
+    let both = (seg.mask.data.iter().zip(&mask.data))
+        .filter(|(&a, &b)| a > 0.0 && b > 0.0)
+        .count();
+    sink.segmentation(&format!(
+        "time {t} ({}): the ventricles are the {n} components of the threshold mask that follow \
+         the earlier times' (each mostly inside them, or holding most of one): {now} voxels, {} \
+         more than the {} largest (keep) and {} of theirs left out, outside the earlier times' \
+         ventricles",
+        scan.name,
+        now - both,
+        scan.segmentation.keep.max(1),
+        kept - both,
+    ));
+    seg.mask = mask;
+    Ok(())
+}
+
+/// The components of the threshold mask `found` off the image border that follow the
+/// `previous` time's ventricles or came back into the `earlier` times' (all of them
+/// together): more than half of a component's voxels lie in the earlier ventricles, or it
+/// holds more than half of a previous component (a part that grew); it is two voxels across
+/// and, where it overlaps a previous component, at least [`MIN_PART`] of that one. Also how
+/// many there are.
+fn followed(
+    found: &Volume,
+    previous: &Volume,
+    earlier: &Volume,
+    conn: Connectivity,
+) -> (Volume, usize) {
+    let comps = image::components(found, conn);
+    let before = image::components(previous, Connectivity::Face);
+    // A part smaller than two voxels across is below what a one-voxel lattice resolves.
+    let smallest = if found.is_2d() { 4 } else { 8 };
+    let n = comps.sizes.len() + 1;
+    let (mut inside, mut in_previous) = (vec![0usize; n], vec![0usize; n]);
+    let mut host = vec![0u32; n];
+    for (p, &l) in comps.labels.iter().enumerate() {
+        let l = l as usize;
+        inside[l] += usize::from(earlier.data[p] > 0.0);
+        if previous.data[p] > 0.0 {
+            in_previous[l] += 1;
+            host[l] = before.labels[p];
+        }
+    }
+    let keep: Vec<bool> = (0..n)
+        .map(|l| {
+            if l == 0 || comps.touches_border[l - 1] {
+                return false;
+            }
+            let size = comps.sizes[l - 1];
+            let of_host = match host[l] as usize {
+                0 => None,
+                h => Some(before.sizes[h - 1]),
+            };
+            let grew = of_host.is_some_and(|h| 2 * in_previous[l] > h);
+            let large = of_host.is_none_or(|h| size as f64 >= MIN_PART * h as f64);
+            (2 * inside[l] > size || grew) && size >= smallest && large
+        })
+        .collect();
+    let data = (comps.labels.iter())
+        .map(|&l| f32::from(u8::from(keep[l as usize])))
+        .collect();
+    let count = keep.iter().filter(|&&k| k).count();
+    (found.with_data(data), count)
 }
 
 /// What the leak test left out of scan `t`, and why.
@@ -210,4 +309,69 @@ fn voxels(v: &[[usize; 3]]) -> String {
         .map(|s| format!("({},{},{})", s[0], s[1], s[2]))
         .collect();
     all.join(", ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 2D mask of 40 x 30 pixels, 1 inside the rectangles `[x0, x1) x [y0, y1)`.
+    fn mask(rects: &[[usize; 4]]) -> Volume {
+        let mut v = Volume::filled([40, 30, 1], 0.0);
+        for &[x0, x1, y0, y1] in rects {
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    v.set(x, y, 0, 1.0);
+                }
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn the_parts_of_a_ventricle_that_split_are_followed_and_a_piece_elsewhere_is_not() {
+        // The previous ventricle spans x 4..24; it split into two parts of 30 and 24 pixels.
+        // Beside it a piece of CSF larger than either (48 pixels), which the largest
+        // components would take; a fragment of 2 pixels; a part that touches the border.
+        let previous = mask(&[[4, 24, 5, 15]]);
+        let found = mask(&[
+            [5, 11, 6, 11],
+            [16, 22, 8, 12],
+            [28, 36, 20, 26],
+            [12, 14, 13, 14],
+            [0, 3, 0, 3],
+        ]);
+        let (kept, n) = followed(&found, &previous, &previous, Connectivity::Face);
+        assert_eq!(n, 2);
+        let want = mask(&[[5, 11, 6, 11], [16, 22, 8, 12]]);
+        assert_eq!(kept.data, want.data);
+    }
+
+    #[test]
+    fn a_part_that_grew_is_followed_and_none_when_nothing_overlaps() {
+        // Grown to four times its size: most of it lies outside the previous part, but it
+        // holds all of that.
+        let previous = mask(&[[10, 15, 10, 15]]);
+        let found = mask(&[[8, 19, 8, 17]]);
+        let (kept, n) = followed(&found, &previous, &previous, Connectivity::Face);
+        assert_eq!((n, kept.data), (1, found.data));
+        // Moved away entirely: nothing follows (keep's components then stay).
+        let moved = mask(&[[25, 30, 10, 15]]);
+        assert_eq!(
+            followed(&moved, &previous, &previous, Connectivity::Face).1,
+            0
+        );
+    }
+
+    #[test]
+    fn a_part_that_comes_back_where_it_was_is_followed_however_small_the_rest() {
+        // An earlier time had a large ventricle and a second part; the previous time only a
+        // remnant of the first. The second comes back (16 pixels, less than 2% of the
+        // earlier ventricle), and the remnant is still followed.
+        let earlier = mask(&[[2, 30, 2, 28], [32, 38, 10, 16]]);
+        let previous = mask(&[[10, 14, 10, 14]]);
+        let found = mask(&[[11, 14, 11, 14], [33, 37, 11, 15]]);
+        let (kept, n) = followed(&found, &previous, &earlier, Connectivity::Face);
+        assert_eq!((n, kept.data), (2, found.data));
+    }
 }

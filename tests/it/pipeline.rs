@@ -250,12 +250,15 @@ fn run_scenario(s: &Path, out: &Path) -> std::process::Output {
 
 #[test]
 fn a_ventricle_that_vanishes_is_remeshed_and_the_run_goes_on() {
-    // At the third scan only one ventricle is kept: the boundary loses a component. The run
-    // remeshes there from the level set (mesh generation 1); at the fourth the second ventricle
-    // is back (it appears away from the tracked one), and the run remeshes again (generation 2)
-    // rather than lose it.
+    // At the third scan only the largest component is kept (`follow = false`: not the parts
+    // that follow the earlier ventricles): the boundary loses a component. The run remeshes
+    // there from the level set (mesh generation 1); at the fourth the second ventricle is back
+    // (it appears away from the tracked one, where it was at the earlier times, so it follows
+    // them), and the run remeshes again (generation 2) rather than lose it.
     let dir = tempfile::tempdir().unwrap();
-    let s = edited_scenario(dir.path(), |t| t.replacen("keep = 2", "keep = 1", 1));
+    let s = edited_scenario(dir.path(), |t| {
+        t.replacen("keep = 2", "keep = 1\nfollow = false", 1)
+    });
     let out = dir.path().join("out");
     let o = run_scenario(&s, &out);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

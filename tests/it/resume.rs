@@ -45,7 +45,10 @@ fn remeshing_2d(dir: &Path) -> PathBuf {
     let path = dir.join("remesh2d.toml");
     std::fs::write(
         &path,
-        format!("{head}{}", tail.replace("keep = 2", "keep = 1")),
+        format!(
+            "{head}{}",
+            tail.replace("keep = 2", "keep = 1\nfollow = false")
+        ),
     )
     .unwrap();
     path
