@@ -35,10 +35,8 @@ done
 # dataset in a temporary folder: names, volumes against the truth, reruns, a broken subject.
 echo "== scripts/cohort_workflow.py"
 start=$(date +%s)
-# The volumes miss the 3% target on 1 of the 9 sessions today (-3.17%; the 3D mesh's chords
-# lose 1.3-2.5% against the segmentation): they are printed, and a guard of 5% catches a lost
-# ventricle or a bias come back; the target is the issue's.
-if ! .venv/bin/python scripts/cohort_workflow.py --volume-guard 0.05; then
+# Every session's volume from the mesh within 3% of the truth, or the check fails.
+if ! .venv/bin/python scripts/cohort_workflow.py; then
   echo "FAILED: scripts/cohort_workflow.py"
   status=1
 fi

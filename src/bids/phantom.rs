@@ -32,6 +32,9 @@ pub struct PhantomDataset {
     pub sigma: f64,
     /// Seed of the first subject; subject `i` uses `seed + i`.
     pub seed: u64,
+    /// Shrink of every subject's ventricles past the template's by the last session (mm):
+    /// thin parts vanish and thin necks open, as in a follow-up after a shunt.
+    pub shrink: f64,
 }
 
 impl Default for PhantomDataset {
@@ -41,6 +44,7 @@ impl Default for PhantomDataset {
             sessions: 3,
             sigma: 4.0,
             seed: 11,
+            shrink: 0.0,
         }
     }
 }
@@ -96,6 +100,7 @@ pub fn write_phantom_dataset(crop: &Path, out: &Path, d: &PhantomDataset) -> Res
             brain_growth: 0.0,
             noise: Noise::Mr(d.sigma),
             seed: d.seed + s as u64,
+            shrink: d.shrink,
             ..PhantomParams::default()
         };
         subjects.push(image::phantom(&img, &vent, &brain, &params).map_err(|e| e.in_file(crop))?);

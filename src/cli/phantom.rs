@@ -32,7 +32,7 @@ pub struct Args {
     pub out: Option<PathBuf>,
     /// Instead: write a synthetic BIDS dataset into this new folder (3 subjects x 3 sessions
     /// from the shipped template crop, sessions.tsv with acq_time, true masks and volumes under
-    /// derivatives/truth/), for the cohort workflow; `--seed` and `--sigma` apply.
+    /// derivatives/truth/), for the cohort workflow; `--seed`, `--sigma` and `--shrink` apply.
     #[arg(long, value_name = "OUT", conflicts_with_all = ["input", "mask", "out", "brain"])]
     pub bids: Option<PathBuf>,
     /// Write into a non-empty output folder.
@@ -309,6 +309,7 @@ fn bids_dataset(out: &Path, a: &Args) -> Result<()> {
     let d = crate::bids::PhantomDataset {
         sigma: a.sigma,
         seed: a.seed,
+        shrink: a.shrink,
         ..Default::default()
     };
     crate::bids::write_phantom_dataset(&crop, out, &d)?;
