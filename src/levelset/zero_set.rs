@@ -108,8 +108,8 @@ where
                     };
                     for &fi in list {
                         let f = self.surface.facet(fi as usize);
-                        let v: Vec<Point<D>> =
-                            f.iter().map(|&i| self.surface.points[i as usize]).collect();
+                        let v: [Point<D>; D] =
+                            std::array::from_fn(|k| self.surface.points[f[k] as usize]);
                         let p = closest_on_simplex(x, &v);
                         let dist = (p - x).norm();
                         if best.is_none_or(|b| dist < b.1) {
@@ -127,41 +127,69 @@ where
     }
 }
 
-/// The closest point to `x` of the simplex with corners `v` (1 to 3 points in any dimension):
-/// the projection on its affine hull when that falls inside, else the closest point of the
-/// nearest face (a degenerate simplex is its faces).
+/// The closest point to `x` of the simplex with corners `v` (1 to 3 points in any dimension;
+/// of more, the first three): the projection on its affine hull when that falls inside, else
+/// the closest point of the nearest face (a degenerate simplex is its faces). On the stack: it
+/// runs for every facet near every carried point.
 pub fn closest_on_simplex<const D: usize>(x: &Point<D>, v: &[Point<D>]) -> Point<D> {
-    if v.len() <= 1 {
-        return v.first().copied().unwrap_or(*x);
+    match v {
+        [] => *x,
+        [a] => *a,
+        [a, b] => closest_on_segment(x, a, b),
+        [a, b, c, ..] => closest_on_triangle(x, a, b, c),
     }
-    let e: Vec<Point<D>> = v[1..].iter().map(|p| p - v[0]).collect();
-    let r = x - v[0];
-    // Barycentric coordinates of the projection: the Gram system (at most 2 x 2).
-    let lambda = match e.len() {
-        1 => {
-            let g = e[0].norm_squared();
-            (g > 0.0).then(|| vec![e[0].dot(&r) / g])
-        }
-        _ => {
-            let (a, b, c) = (e[0].norm_squared(), e[0].dot(&e[1]), e[1].norm_squared());
-            let det = a * c - b * b;
-            let (p, q) = (e[0].dot(&r), e[1].dot(&r));
-            (det > 1e-14 * a * c).then(|| vec![(c * p - b * q) / det, (a * q - b * p) / det])
-        }
-    };
-    if let Some(l) = lambda {
-        if l.iter().all(|&t| t >= 0.0) && l.iter().sum::<f64>() <= 1.0 {
-            return l.iter().zip(&e).fold(v[0], |acc, (t, ei)| acc + ei * *t);
+}
+
+/// [`closest_on_simplex`] of the segment `a b`.
+fn closest_on_segment<const D: usize>(x: &Point<D>, a: &Point<D>, b: &Point<D>) -> Point<D> {
+    let (e, r) = (b - a, x - a);
+    let g = e.norm_squared();
+    if g > 0.0 {
+        let t = e.dot(&r) / g;
+        if (0.0..=1.0).contains(&t) {
+            return a + e * t;
         }
     }
-    // Outside (or degenerate): the best of the faces without one corner each.
-    (0..v.len())
-        .map(|skip| {
-            let face: Vec<Point<D>> = (0..v.len()).filter(|&i| i != skip).map(|i| v[i]).collect();
-            closest_on_simplex(x, &face)
-        })
-        .min_by(|a, b| (a - x).norm_squared().total_cmp(&(b - x).norm_squared()))
-        .unwrap_or(v[0])
+    nearer(x, *a, *b)
+}
+
+/// [`closest_on_simplex`] of the triangle `a b c`.
+fn closest_on_triangle<const D: usize>(
+    x: &Point<D>,
+    a: &Point<D>,
+    b: &Point<D>,
+    c: &Point<D>,
+) -> Point<D> {
+    let (e0, e1, r) = (b - a, c - a, x - a);
+    // Barycentric coordinates of the projection: the 2 x 2 Gram system.
+    let (g00, g01, g11) = (e0.norm_squared(), e0.dot(&e1), e1.norm_squared());
+    let det = g00 * g11 - g01 * g01;
+    if det > 1e-14 * g00 * g11 {
+        let (p, q) = (e0.dot(&r), e1.dot(&r));
+        let (s, t) = ((g11 * p - g01 * q) / det, (g00 * q - g01 * p) / det);
+        if s >= 0.0 && t >= 0.0 && s + t <= 1.0 {
+            return a + e0 * s + e1 * t;
+        }
+    }
+    // Outside (or degenerate): the best of the sides, the first on a tie.
+    let sides = [
+        closest_on_segment(x, b, c),
+        closest_on_segment(x, a, c),
+        closest_on_segment(x, a, b),
+    ];
+    let d = |p: &Point<D>| (p - x).norm_squared();
+    sides[1..]
+        .iter()
+        .fold(sides[0], |best, p| if d(p) < d(&best) { *p } else { best })
+}
+
+/// Whichever of `a` and `b` is nearer `x` (`b` on a tie, as before the stack version).
+fn nearer<const D: usize>(x: &Point<D>, a: Point<D>, b: Point<D>) -> Point<D> {
+    if (a - x).norm_squared() < (b - x).norm_squared() {
+        a
+    } else {
+        b
+    }
 }
 
 #[cfg(test)]
@@ -185,6 +213,23 @@ mod tests {
         assert!((p - Point::<3>::new(0.2, 0.3, 0.0)).norm() < 1e-12);
         let p = closest_on_simplex(&Point::<3>::new(1.0, 1.0, -1.0), &t);
         assert!((p - Point::<3>::new(0.5, 0.5, 0.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn closest_points_of_degenerate_simplices_and_beyond_a_corner() {
+        let (a, b) = (
+            Point::<3>::new(0.0, 0.0, 0.0),
+            Point::<3>::new(2.0, 0.0, 0.0),
+        );
+        let x = Point::<3>::new(3.0, 1.0, 0.0);
+        // A collinear triangle is its longest side; a point beyond a corner gets the corner.
+        let flat = [a, Point::<3>::new(1.0, 0.0, 0.0), b];
+        assert!((closest_on_simplex(&x, &flat) - b).norm() < 1e-12);
+        let t = [a, b, Point::<3>::new(0.0, 2.0, 0.0)];
+        let p = closest_on_simplex(&Point::<3>::new(3.0, -1.0, 4.0), &t);
+        assert!((p - b).norm() < 1e-12);
+        // A segment of one point is that point.
+        assert!((closest_on_simplex(&x, &[a, a]) - a).norm() < 1e-12);
     }
 
     #[test]
