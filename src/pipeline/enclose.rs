@@ -5,7 +5,7 @@
 //! then moved out along their normals, all by one distance of a few hundredths of a voxel, so
 //! that the mesh itself, and not only its level set, encloses the segmented area or volume.
 
-use super::measures::{component_measures, outward_vertex_normals};
+use super::measures::{component_measures, measures_by_label, outward_vertex_normals};
 use crate::geometry::{Dim, Dimension, Mesh, Point, Surface};
 
 /// Secant iterations on the distance at most: the enclosed measure is nearly linear in it
@@ -36,10 +36,7 @@ where
     Dim<D>: Dimension<D>,
 {
     let n = label.iter().map(|&c| c as usize + 1).max().unwrap_or(0);
-    let mut m = vec![0.0; n];
-    for (f, &c) in facets.chunks_exact(D).zip(label) {
-        m[c as usize] += <Dim<D>>::cone_measure(points, f);
-    }
+    let m = measures_by_label(points, facets, label, n);
     m.iter().filter(|&&x| x < 0.0).map(|x| -x).sum()
 }
 

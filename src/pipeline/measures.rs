@@ -30,9 +30,23 @@ where
     Dim<D>: Dimension<D>,
 {
     let (label, n) = s.components();
+    measures_by_label(&s.points, &s.facets, &label, n)
+}
+
+/// The signed measure each of `n` components encloses, given the component `label` of every
+/// facet of `facets` on `points` (so that moved points need no new labelling).
+pub(super) fn measures_by_label<const D: usize>(
+    points: &[Point<D>],
+    facets: &[u32],
+    label: &[u32],
+    n: usize,
+) -> Vec<f64>
+where
+    Dim<D>: Dimension<D>,
+{
     let mut m = vec![0.0; n];
-    for (f, &c) in s.facets.chunks_exact(D).zip(&label) {
-        m[c as usize] += <Dim<D>>::cone_measure(&s.points, f);
+    for (f, &c) in facets.chunks_exact(D).zip(label) {
+        m[c as usize] += <Dim<D>>::cone_measure(points, f);
     }
     m
 }
